@@ -1,0 +1,89 @@
+cmake_minimum_required(VERSION 3.20)
+project(statlin VERSION 0.1 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O2")
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(STATLIN_BUILD_TESTS "Build the unit tests" ON)
+option(STATLIN_BUILD_BENCHMARKS "Build the benchmarks" ON)
+
+# ---- dependencies (all Debian 12 packages; scripts/install-deps.sh) ----------
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED)          # Odeint is header-only
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(NLopt REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+find_path(TOMLPP_INCLUDE toml++/toml.h REQUIRED)
+find_path(SUNDIALS_INCLUDE cvodes/cvodes.h REQUIRED)
+foreach(lib cvodes kinsol nvecserial sunmatrixdense sunlinsoldense generic)
+  find_library(SUNDIALS_${lib}_LIBRARY sundials_${lib} REQUIRED)
+  list(APPEND SUNDIALS_LIBRARIES ${SUNDIALS_${lib}_LIBRARY})
+endforeach()
+
+add_library(statlin_warnings INTERFACE)
+target_compile_options(statlin_warnings INTERFACE -Wall -Wextra)
+
+# ---- the default configs are embedded in the binary ---------------------------
+file(GLOB STATLIN_CONFIGS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/problems/configs/*.toml)
+set(STATLIN_CONFIG_CASES "")
+foreach(cfg ${STATLIN_CONFIGS})
+  get_filename_component(name ${cfg} NAME_WE)
+  file(READ ${cfg} text)
+  string(APPEND STATLIN_CONFIG_CASES
+    "  if (problem_name == \"${name}\") return R\"statlin_toml(${text})statlin_toml\";\n")
+endforeach()
+configure_file(problems/default_configs.cpp.in ${CMAKE_BINARY_DIR}/generated/default_configs.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${STATLIN_CONFIGS})
+
+# ---- library core (src/): nothing here knows a particular problem -------------
+add_library(statlin_core
+  src/config/config.cpp
+  src/model/config_matrices.cpp
+  src/ocp/ocp.cpp
+  src/integrators/control_law.cpp
+  src/integrators/cvodes_integrator.cpp
+  src/integrators/odeint_integrator.cpp
+  src/montecarlo/monte_carlo.cpp
+  src/io/atomic_file.cpp
+  src/io/csv.cpp
+  src/io/outputs.cpp
+)
+target_include_directories(statlin_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${SUNDIALS_INCLUDE}
+  PRIVATE ${TOMLPP_INCLUDE})
+target_link_libraries(statlin_core PUBLIC Eigen3::Eigen Boost::boost nlohmann_json::nlohmann_json
+  ${SUNDIALS_LIBRARIES} Threads::Threads PRIVATE statlin_warnings)
+
+# ---- problems (problems/) -------------------------------------------------------
+add_library(statlin_problems
+  problems/powered_descent.cpp
+  problems/powered_descent_open_loop.cpp
+  problems/powered_descent_feedback.cpp
+  problems/linear_oscillator.cpp
+  problems/double_integrator.cpp
+  problems/registry.cpp
+  ${CMAKE_BINARY_DIR}/generated/default_configs.cpp
+)
+target_include_directories(statlin_problems PUBLIC ${CMAKE_SOURCE_DIR}/problems)
+target_link_libraries(statlin_problems PUBLIC statlin_core PRIVATE statlin_warnings)
+
+# ---- command line ----------------------------------------------------------------
+add_executable(statlin src/cli/main.cpp src/cli/commands.cpp)
+target_link_libraries(statlin PRIVATE statlin_problems CLI11::CLI11 statlin_warnings)
+
+if(STATLIN_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(STATLIN_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

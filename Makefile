@@ -1,0 +1,33 @@
+# Two commands: `make test` and `make demo` (see README.md). Both install the
+# Debian packages statlin needs, configure CMake (Release) into build/ and build.
+BUILD ?= build
+JOBS ?= $(shell nproc)
+STATLIN := $(BUILD)/bin/statlin
+
+.PHONY: all deps configure build test demo bench format clean
+
+all: build
+
+deps:
+	./scripts/install-deps.sh
+
+configure: deps
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release
+
+build: configure
+	cmake --build $(BUILD) -j $(JOBS)
+
+test: build
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+
+demo: build
+	./scripts/demo.sh $(STATLIN)
+
+bench: build
+	./scripts/run-benchmarks.sh $(BUILD)
+
+format:
+	clang-format -i $$(git ls-files '*.hpp' '*.cpp')
+
+clean:
+	rm -rf $(BUILD)

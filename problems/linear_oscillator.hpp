@@ -1,0 +1,65 @@
+#pragma once
+// A damped oscillator with additive noise, dx = (A x + B u) dt + G dW:
+// the statistical linearization is exact here (the mean and covariance of a
+// linear SDE with Gaussian initial state obey exactly m' = A m + B u,
+// P' = A P + P A^T + G G^T), which makes it the test of record for the moment
+// system and for Monte Carlo.
+#include <Eigen/Dense>
+#include <array>
+
+#include "config/config.hpp"
+#include "model/problem_data.hpp"
+
+namespace statlin {
+
+struct LinearOscillator {
+  static constexpr int nx = 2;
+  static constexpr int nu = 1;
+  static constexpr int nw_max = 2;
+  static constexpr int nc = 0;
+  static constexpr bool stochastic = true;
+
+  explicit LinearOscillator(const Config& config);
+  const ProblemData& data() const { return data_; }
+
+  template <class T>
+  void f(const T* x, const T* u, T* dx) const {
+    dx[0] = x[1];
+    dx[1] = -omega_ * omega_ * x[0] - 2.0 * zeta_ * omega_ * x[1] + u[0];
+  }
+  template <class T>
+  void G(const T*, const T*, T* g) const {
+    g[0] = T(sigma_[0]);
+    g[1] = T(0.0);
+    g[2] = T(0.0);
+    g[3] = T(sigma_[1]);
+  }
+  template <class T>
+  T running_cost(const T*, const T*) const {
+    return T(0.0);
+  }
+  template <class T>
+  T regularization(const T* u) const {
+    return 0.5 * control_weight_ * u[0] * u[0];
+  }
+  template <class T>
+  T terminal_cost(const T*) const {
+    return T(0.0);
+  }
+  template <class T>
+  void path_constraints(const T*, const T*, const T*, T*) const {}
+  void sde_drift(const double* x, const double* u, double* dx) const { f(x, u, dx); }
+  double control_norm(const double*, const double* u) const { return std::abs(u[0]); }
+
+  // The matrices of the linear SDE, for closed-form checks.
+  Eigen::Matrix2d A() const;
+  Eigen::Vector2d B() const { return {0.0, 1.0}; }
+  Eigen::Matrix2d GGt() const;
+
+ private:
+  ProblemData data_;
+  double omega_ = 1.0, zeta_ = 0.1, control_weight_ = 1.0;
+  std::array<double, 2> sigma_{};
+};
+
+}  // namespace statlin

@@ -1,0 +1,123 @@
+#pragma once
+// Paper Problems 7 and 8: the control is nu = (rho, theta, Kn, Kd) in R^10 of
+// the partial feedback on xbar = (y, z, vy, vz) (eq. uFB)
+//   u_FB = (rho + Kn.xbar) (cos(theta + Kd.xbar), sin(theta + Kd.xbar)),
+// with cost -mu(tf) + tr(Qf P(tf)) + int tr(Q P) + gain_penalty (2|Kn|^2 + |Kd|^2) (eq. costCL).
+//
+//   Saturation::smooth  (Problem 7): the thrust norm goes through the smooth
+//                       saturation with parameter eps (eq. sat2 with sqrt(s^2+eps^2)).
+//   Saturation::none    (Problem 8): no saturation in the model; the actuator
+//                       limits are chance constraints at level p on (m, P).
+// In both, the true SDE applies the exact saturation (the paper's remark after
+// Problem 8), so `sde_drift` clamps the norm to [umin, umax].
+#include <cmath>
+
+#include "powered_descent.hpp"
+#include "smooth_saturation.hpp"
+
+namespace statlin {
+
+enum class Saturation { none, smooth };
+
+template <Saturation saturation>
+struct PoweredDescentFeedback {
+  static constexpr int nx = powered_descent::nx;
+  static constexpr int nu = 10;
+  static constexpr int nw_max = powered_descent::nw_max;
+  static constexpr int nc = saturation == Saturation::none ? 2 : 0;
+  static constexpr bool stochastic = true;
+
+  explicit PoweredDescentFeedback(const Config& config);
+  const ProblemData& data() const { return data_; }
+
+  // rho + Kn.xbar, the thrust norm before saturation.
+  template <class T>
+  static T norm_command(const T* x, const T* nu) {
+    return nu[0] + nu[2] * x[0] + nu[3] * x[1] + nu[4] * x[2] + nu[5] * x[3];
+  }
+  template <class T>
+  static T angle_command(const T* x, const T* nu) {
+    return nu[1] + nu[6] * x[0] + nu[7] * x[1] + nu[8] * x[2] + nu[9] * x[3];
+  }
+  template <class T>
+  T thrust_norm(const T* x, const T* nu) const {
+    const T s = norm_command(x, nu);
+    if constexpr (saturation == Saturation::smooth)
+      return smooth_saturation(s, p_.umin, p_.umax, eps_);
+    else
+      return s;
+  }
+
+  template <class T>
+  void f(const T* x, const T* nu, T* dx) const {
+    using std::cos;
+    using std::sin;
+    const T n = thrust_norm(x, nu);
+    const T a = angle_command(x, nu);
+    powered_descent::dynamics(p_, x, n * cos(a), n * sin(a), n, dx);
+  }
+  template <class T>
+  void G(const T* x, const T*, T* g) const {
+    powered_descent::dispersion(p_, x, g);
+  }
+  template <class T>
+  T running_cost(const T*, const T*) const {
+    return T(0.0);
+  }
+  template <class T>
+  T regularization(const T* nu) const {
+    T kn2 = nu[2] * nu[2];
+    T kd2 = nu[6] * nu[6];
+    for (int i = 1; i < 4; ++i) {
+      kn2 += nu[2 + i] * nu[2 + i];
+      kd2 += nu[6 + i] * nu[6 + i];
+    }
+    return gain_penalty_ * (2.0 * kn2 + kd2);
+  }
+  template <class T>
+  T terminal_cost(const T* x) const {
+    return powered_descent::terminal_cost(x);
+  }
+  // Problem 8: umax - (rho + Kn.mbar) >= k sqrt(Kn Pbar Kn^T) and
+  // (rho + Kn.mbar) - umin >= k sqrt(Kn Pbar Kn^T), k = Psi^{-1}(p), Pbar the
+  // (r, v) block of P.
+  template <class T>
+  void path_constraints(const T* m, const T* P, const T* nu, T* c) const {
+    if constexpr (nc > 0) {
+      using std::sqrt;
+      const T s = norm_command(m, nu);
+      T var = T(0.0);
+      for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j) var += nu[2 + i] * P[i * nx + j] * nu[2 + j];
+      const T margin = quantile_ * sqrt(var);
+      c[0] = p_.umax - s - margin;
+      c[1] = s - p_.umin - margin;
+    } else {
+      (void)m, (void)P, (void)nu, (void)c;
+    }
+  }
+  void sde_drift(const double* x, const double* nu, double* dx) const {
+    const double n = exact_saturation(norm_command(x, nu), p_.umin, p_.umax);
+    const double a = angle_command(x, nu);
+    powered_descent::dynamics(p_, x, n * std::cos(a), n * std::sin(a), n, dx);
+  }
+  double control_norm(const double* m, const double* nu) const { return thrust_norm(m, nu); }
+
+  const powered_descent::Parameters& parameters() const { return p_; }
+  double eps() const { return eps_; }
+  double chance_level() const { return p_level_; }
+
+ private:
+  powered_descent::Parameters p_;
+  ProblemData data_;
+  double gain_penalty_ = 1.0;
+  double eps_ = 0.02;      // smooth saturation (Problem 7)
+  double p_level_ = 0.99;  // chance level (Problem 8)
+  double quantile_ = 0.0;  // Psi^{-1}(p)
+  double barrier_ = 0.0;   // chance-barrier weight of the indirect method
+};
+
+using PoweredDescentSaturated = PoweredDescentFeedback<Saturation::smooth>;
+using PoweredDescentChance = PoweredDescentFeedback<Saturation::none>;
+
+}  // namespace statlin

@@ -1,0 +1,20 @@
+#include "powered_descent_open_loop.hpp"
+
+#include "model/config_matrices.hpp"
+
+namespace statlin {
+
+PoweredDescentOpenLoop::PoweredDescentOpenLoop(const Config& config) {
+  data_.name = config.string("problem");
+  p_ = powered_descent::read_parameters(config, data_);
+  eps_b_ = positive_from_config(config, "eps_b");
+  data_.control_names = {"y", "z"};
+  data_.control_prefix = "u_";
+  data_.path_constraint_names = {"thrust_min", "thrust_max"};
+  data_.u_lower = Eigen::VectorXd::Constant(nu, -p_.umax);
+  data_.u_upper = Eigen::VectorXd::Constant(nu, p_.umax);
+  data_.u_guess.resize(nu);
+  data_.u_guess << 0.0, 0.5 * (p_.umin + p_.umax);
+}
+
+}  // namespace statlin

@@ -1,0 +1,38 @@
+#pragma once
+// The built-in problems (a Crocoddyl-style factory: every registered problem
+// gets the whole derivative and consistency test suite for free).
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "config/config.hpp"
+#include "ocp/ocp.hpp"
+
+namespace statlin {
+
+struct ProblemEntry {
+  std::string name;
+  std::string summary;
+  std::string default_config;            // TOML text (problems/configs/<name>.toml)
+  std::vector<std::string> continuable;  // scalar keys the continuation driver may follow
+  std::function<std::shared_ptr<const Ocp>(const Config&)> make;
+};
+
+std::vector<ProblemEntry> problem_registry();
+
+// Throws InputError listing the known names.
+ProblemEntry find_problem(const std::string& name);
+
+struct ProblemInstance {
+  ProblemEntry entry;
+  Config config;  // effective values after the file and the overrides
+  std::shared_ptr<const Ocp> ocp;
+};
+
+// CONFIG as the CLI takes it: a built-in problem's name or a TOML file whose
+// `problem` key names one; then `--set key=value` overrides, in order.
+ProblemInstance load_problem(const std::string& config_argument,
+                             const std::vector<std::string>& overrides);
+
+}  // namespace statlin

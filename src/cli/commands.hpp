@@ -1,0 +1,16 @@
+#pragma once
+// The statlin subcommands. Each registers its options on the CLI11 app and
+// returns the action to run after parsing; the action returns the exit code.
+// `solve`, `continue`, `mc`, `compare` and `accessibility` join here as the
+// methods that back them land.
+#include <CLI/CLI.hpp>
+#include <functional>
+
+namespace statlin::cli {
+
+using Action = std::function<int()>;
+
+Action add_problems_command(CLI::App& app);
+Action add_simulate_command(CLI::App& app);
+
+}  // namespace statlin::cli

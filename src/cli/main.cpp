@@ -1,0 +1,37 @@
+// statlin: robust motion planning by statistical linearization.
+// Exit codes: 0 success, 1 a solver or integrator failed, 2 bad input.
+#include <iostream>
+
+#include "cli/commands.hpp"
+#include "core/errors.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"statlin: robust motion planning by statistical linearization"};
+  app.require_subcommand(1);
+  auto problems = statlin::cli::add_problems_command(app);
+  auto simulate = statlin::cli::add_simulate_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "statlin: " << e.what() << "\n";
+    return 2;
+  }
+  try {
+    if (app.got_subcommand("problems")) return problems();
+    if (app.got_subcommand("simulate")) return simulate();
+  } catch (const statlin::InputError& e) {
+    std::cerr << "statlin: " << e.what() << "\n";
+    return 2;
+  } catch (const statlin::SolverError& e) {
+    std::cerr << "statlin: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "statlin: internal error: " << e.what() << "\n";
+    return 1;
+  }
+  return 2;
+}

@@ -1,0 +1,198 @@
+#include "config/config.hpp"
+
+#include <fstream>
+#include <sstream>
+#include <toml++/toml.h>
+
+#include "core/errors.hpp"
+
+namespace statlin {
+
+struct Config::Impl {
+  toml::table table;
+  std::string source;
+};
+
+namespace {
+
+toml::table parse_or_throw(const std::string& text, const std::string& source) {
+  try {
+    return toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream msg;
+    msg << source << ":" << e.source().begin.line << ": invalid TOML: " << e.description();
+    throw InputError(msg.str());
+  }
+}
+
+bool is_numeric(const toml::node& n) { return n.is_integer() || n.is_floating_point(); }
+
+bool same_kind(const toml::node& a, const toml::node& b) {
+  if (is_numeric(a) && is_numeric(b)) return true;
+  if (a.is_array() && b.is_array()) {
+    const auto& aa = *a.as_array();
+    const auto& bb = *b.as_array();
+    // An empty default array accepts any numbers; otherwise elements must match in kind.
+    for (const auto& x : bb)
+      if (!aa.empty() && !same_kind(aa[0], x)) return false;
+    return true;
+  }
+  return a.type() == b.type();
+}
+
+std::string kind_name(const toml::node& n) {
+  if (is_numeric(n)) return "a number";
+  if (n.is_string()) return "a string";
+  if (n.is_boolean()) return "a boolean";
+  if (n.is_array()) return "an array";
+  return "a table";
+}
+
+}  // namespace
+
+Config::Config(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Config::Config(const Config& o) : impl_(std::make_unique<Impl>(*o.impl_)) {}
+Config& Config::operator=(const Config& o) {
+  impl_ = std::make_unique<Impl>(*o.impl_);
+  return *this;
+}
+Config::Config(Config&&) noexcept = default;
+Config& Config::operator=(Config&&) noexcept = default;
+Config::~Config() = default;
+
+Config Config::from_toml(const std::string& defaults, const std::string& source) {
+  auto impl = std::make_unique<Impl>();
+  impl->table = parse_or_throw(defaults, source);
+  impl->source = source;
+  return Config(std::move(impl));
+}
+
+void Config::merge_toml(const std::string& text, const std::string& source) {
+  const toml::table user = parse_or_throw(text, source);
+  // Validate everything first so that a bad file changes nothing.
+  for (const auto& [key, node] : user) {
+    const std::string k(key.str());
+    const toml::node* def = impl_->table.get(k);
+    if (def == nullptr) throw InputError(source + ": unknown config key '" + k + "'");
+    if (!same_kind(*def, node))
+      throw InputError(source + ": config key '" + k + "' must be " + kind_name(*def));
+    if (k == "problem" && node.value<std::string>() != def->value<std::string>())
+      throw InputError(source + ": config key 'problem' cannot change the problem ('" +
+                       def->value<std::string>().value_or("") + "')");
+  }
+  for (const auto& [key, node] : user) impl_->table.insert_or_assign(key, node);
+}
+
+void Config::merge_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot read config file");
+  std::stringstream buf;
+  buf << in.rdbuf();
+  merge_toml(buf.str(), path);
+}
+
+void Config::apply_override(const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw InputError("--set '" + assignment + "': expected key=value");
+  const std::string key = assignment.substr(0, eq);
+  const std::string value = assignment.substr(eq + 1);
+  const std::string source = "--set " + key;
+  std::string text = key + " = " + value;
+  // A bare word (e.g. `--set dispersion=diagonal`) is taken as a string.
+  try {
+    (void)toml::parse(text);
+  } catch (const toml::parse_error&) {
+    text = key + " = \"" + value + "\"";
+  }
+  merge_toml(text, source);
+}
+
+bool Config::has(const std::string& key) const { return impl_->table.get(key) != nullptr; }
+
+namespace {
+const toml::node& find(const toml::table& t, const std::string& key, const std::string& source) {
+  const toml::node* n = t.get(key);
+  if (n == nullptr) throw InputError(source + ": missing config key '" + key + "'");
+  return *n;
+}
+}  // namespace
+
+double Config::number(const std::string& key) const {
+  const auto& n = find(impl_->table, key, impl_->source);
+  if (auto v = n.value<double>(); v && is_numeric(n)) return *v;
+  throw InputError("config key '" + key + "' must be a number");
+}
+
+long Config::integer(const std::string& key) const {
+  const auto& n = find(impl_->table, key, impl_->source);
+  if (auto v = n.value<int64_t>(); v && n.is_integer()) return static_cast<long>(*v);
+  throw InputError("config key '" + key + "' must be an integer");
+}
+
+bool Config::boolean(const std::string& key) const {
+  const auto& n = find(impl_->table, key, impl_->source);
+  if (auto v = n.value<bool>()) return *v;
+  throw InputError("config key '" + key + "' must be true or false");
+}
+
+std::string Config::string(const std::string& key) const {
+  const auto& n = find(impl_->table, key, impl_->source);
+  if (auto v = n.value<std::string>()) return *v;
+  throw InputError("config key '" + key + "' must be a string");
+}
+
+std::vector<double> Config::vector(const std::string& key, int size) const {
+  const auto& n = find(impl_->table, key, impl_->source);
+  const toml::array* arr = n.as_array();
+  if (arr == nullptr) throw InputError("config key '" + key + "' must be an array of numbers");
+  std::vector<double> out;
+  for (const auto& x : *arr) {
+    if (!is_numeric(x)) throw InputError("config key '" + key + "' must be an array of numbers");
+    out.push_back(*x.value<double>());
+  }
+  if (size >= 0 && static_cast<int>(out.size()) != size)
+    throw InputError("config key '" + key + "' must have " + std::to_string(size) +
+                     " entries, got " + std::to_string(out.size()));
+  return out;
+}
+
+std::vector<std::string> Config::keys() const {
+  std::vector<std::string> k;
+  for (const auto& [key, node] : impl_->table) k.emplace_back(key.str());
+  return k;
+}
+
+nlohmann::json Config::to_json() const {
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& [key, node] : impl_->table) {
+    const std::string k(key.str());
+    if (node.is_integer())
+      j[k] = *node.value<int64_t>();
+    else if (node.is_floating_point())
+      j[k] = *node.value<double>();
+    else if (node.is_boolean())
+      j[k] = *node.value<bool>();
+    else if (node.is_string())
+      j[k] = *node.value<std::string>();
+    else if (node.is_array()) {
+      nlohmann::json a = nlohmann::json::array();
+      for (const auto& x : *node.as_array()) {
+        if (is_numeric(x))
+          a.push_back(*x.value<double>());
+        else if (x.is_string())
+          a.push_back(*x.value<std::string>());
+      }
+      j[k] = a;
+    }
+  }
+  return j;
+}
+
+std::string Config::to_toml() const {
+  std::ostringstream out;
+  out << impl_->table;
+  return out.str();
+}
+
+}  // namespace statlin

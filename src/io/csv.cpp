@@ -1,0 +1,78 @@
+#include "io/csv.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "core/errors.hpp"
+
+namespace statlin {
+
+namespace {
+std::string trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r");
+  if (b == std::string::npos) return "";
+  const auto e = s.find_last_not_of(" \t\r");
+  return s.substr(b, e - b + 1);
+}
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> cells;
+  std::stringstream ss(line);
+  std::string cell;
+  while (std::getline(ss, cell, ',')) cells.push_back(trim(cell));
+  if (!line.empty() && line.back() == ',') cells.emplace_back();
+  return cells;
+}
+}  // namespace
+
+CsvTable read_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot read file");
+  CsvTable table;
+  std::string line;
+  int lineno = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (trim(line).empty()) continue;
+    if (table.header.empty()) {
+      table.header = split(line);
+      continue;
+    }
+    const auto cells = split(line);
+    if (cells.size() != table.header.size())
+      throw InputError(path + ":" + std::to_string(lineno) + ": expected " +
+                       std::to_string(table.header.size()) + " columns, got " +
+                       std::to_string(cells.size()));
+    std::vector<double> row;
+    for (const auto& c : cells) {
+      char* end = nullptr;
+      const double v = std::strtod(c.c_str(), &end);
+      if (c.empty() || end == nullptr || *end != '\0' || !std::isfinite(v))
+        throw InputError(path + ":" + std::to_string(lineno) + ": not a finite number: '" + c + "'");
+      row.push_back(v);
+    }
+    table.rows.push_back(std::move(row));
+  }
+  if (table.header.empty()) throw InputError(path + ": empty file");
+  return table;
+}
+
+std::string format_csv(const std::vector<std::string>& header,
+                       const std::vector<std::vector<double>>& rows) {
+  std::string out;
+  for (std::size_t i = 0; i < header.size(); ++i) out += (i ? "," : "") + header[i];
+  out += "\n";
+  char buf[40];
+  for (const auto& row : rows) {
+    for (std::size_t i = 0; i < row.size(); ++i) {
+      std::snprintf(buf, sizeof buf, "%.17g", row[i]);
+      if (i) out += ",";
+      out += buf;
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+}  // namespace statlin

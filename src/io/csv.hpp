@@ -1,0 +1,21 @@
+#pragma once
+// Minimal CSV: a header row of names, then rows of numbers.
+#include <Eigen/Dense>
+#include <string>
+#include <vector>
+
+namespace statlin {
+
+struct CsvTable {
+  std::vector<std::string> header;
+  std::vector<std::vector<double>> rows;
+};
+
+// Throws InputError naming the file (and line) for anything malformed.
+CsvTable read_csv(const std::string& path);
+
+// Rows formatted with 17 significant digits (round-trip exact).
+std::string format_csv(const std::vector<std::string>& header,
+                       const std::vector<std::vector<double>>& rows);
+
+}  // namespace statlin

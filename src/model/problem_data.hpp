@@ -1,0 +1,56 @@
+#pragma once
+// The double-valued description of a problem: everything about it that is not
+// a function to differentiate. Models (problems/) fill it from their config.
+//
+// A model is a value type providing, besides `data()`:
+//   static constexpr int nx, nu;     state and control dimensions
+//   static constexpr int nw_max;     columns of G (Brownian dimensions); `data().nw` are active
+//   static constexpr int nc;         number of path constraints c(m, P, u) >= 0
+//   static constexpr bool stochastic; false: a plain OCP on x, no moments
+//   template <class T> void f(const T* x, const T* u, T* dx) const;
+//   template <class T> void G(const T* x, const T* u, T* g) const;   // row-major nx x nw_max
+//   template <class T> T running_cost(const T* x, const T* u) const; // L(x, u)
+//   template <class T> T regularization(const T* u) const;           // R(u)
+//   template <class T> T terminal_cost(const T* x) const;            // psi(x)
+//   template <class T> void path_constraints(const T* m, const T* P, const T* u, T* c) const;
+//   void sde_drift(const double* x, const double* u, double* dx) const;  // drift of the true SDE
+//   double control_norm(const double* m, const double* u) const;     // thrust norm of the mean
+// The templates are written once for any scalar T (double or a nested ad::Jet).
+#include <Eigen/Dense>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace statlin {
+
+// m_index(tf) = value.
+struct TargetComponent {
+  int index = 0;
+  double value = 0.0;
+};
+
+struct FinalTime {
+  bool free = true;
+  double value = 1.0;  // the fixed tf, or the initial guess when free
+  double min = 0.0;
+  double max = std::numeric_limits<double>::infinity();
+};
+
+struct ProblemData {
+  std::string name;
+  std::vector<std::string> state_names;
+  std::vector<std::string> control_names;  // without the `u_` / `nu_` prefix of trajectory.csv
+  std::string control_prefix = "u_";        // "nu_" for feedback parameters
+  std::vector<std::string> path_constraint_names;
+  Eigen::VectorXd m0;
+  Eigen::MatrixXd P0;
+  Eigen::MatrixXd Q;   // running covariance weight: tr(Q P)
+  Eigen::MatrixXd Qf;  // terminal covariance weight: tr(Qf P(tf))
+  std::vector<TargetComponent> target;
+  Eigen::VectorXd u_lower, u_upper;  // box bounds on the control (+-inf where none)
+  Eigen::VectorXd u_guess;           // a constant control to start from
+  FinalTime tf;
+  int nw = 0;  // active Brownian dimensions (<= nw_max)
+};
+
+}  // namespace statlin

@@ -1,0 +1,60 @@
+#pragma once
+// Monte Carlo on the true SDE dx = b(x, u) dt + G(x, u) dW under a control law
+// (for feedback problems: the feedback with the exact saturation), by
+// Euler–Maruyama on a uniform grid.
+//
+// Order: in the powered descent G = sigma / mu depends only on the mass, which
+// carries no noise (the mass row of G is zero), so the Itô–Stratonovich
+// correction (1/2) sum_k (D_x G_k) G_k vanishes and Euler–Maruyama has strong
+// order 1, as for additive noise. For a model whose G depends on a noisy state
+// the scheme is the Itô one, of strong order 1/2.
+//
+// Reproducibility: samples are split into fixed blocks (their size depends on
+// the sample count only); each block is simulated and accumulated in order
+// from per-sample random streams, and the blocks are merged in order. The
+// result is bitwise identical for any thread count.
+#include <Eigen/Dense>
+#include <cstdint>
+#include <vector>
+
+#include "integrators/control_law.hpp"
+#include "integrators/cvodes_integrator.hpp"
+#include "ocp/ocp.hpp"
+
+namespace statlin {
+
+struct MonteCarloOptions {
+  long samples = 1000;
+  std::uint64_t seed = 1;
+  int threads = 1;
+  int steps = 10000;   // Euler–Maruyama steps on [0, tf]
+  int outputs = 201;   // moment snapshots, uniform in t (steps must be a multiple of outputs - 1)
+};
+
+struct MonteCarloResult {
+  MonteCarloOptions options;
+  double tf = 0.0, dt = 0.0, wall_s = 0.0;
+  std::vector<double> t;              // snapshot times
+  Eigen::MatrixXd mean;               // nx x M
+  std::vector<Eigen::MatrixXd> cov;   // M entries, nx x nx (unbiased)
+  // At tf, with 95% confidence half-widths (from the sample fourth moments).
+  Eigen::VectorXd final_mean, final_std, final_mean_ci, final_std_ci;
+  Eigen::MatrixXd final_cov, final_cov_ci;
+};
+
+// Throws InputError for bad options (samples < 2, threads < 1, steps not a
+// multiple of outputs - 1) and SolverError when a sample leaves the finite numbers.
+MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& law,
+                                 const MonteCarloOptions& options);
+
+// Relative errors of the SL moments against Monte Carlo over time (paper Fig. 5):
+// |m_SL - m_MC| / |m_MC| and |P_SL - P_MC|_F / |P_MC|_F at each snapshot.
+struct MomentErrors {
+  std::vector<double> t, rel_err_mean, rel_err_cov;
+  Eigen::MatrixXd sl_mean, sl_std;  // nx x M, for plots beside the MC values
+  double max_rel_err_mean = 0.0, max_rel_err_cov = 0.0;
+};
+// `sl` must be a moment trajectory at the MC snapshot times.
+MomentErrors compare_moments(const Ocp& ocp, const MonteCarloResult& mc, const Trajectory& sl);
+
+}  // namespace statlin

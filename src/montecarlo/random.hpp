@@ -1,0 +1,59 @@
+#pragma once
+// Per-sample random streams: sample i of a run with seed S draws from a
+// xoshiro256++ generator whose state is expanded by SplitMix64 from (S, i).
+// A sample's numbers therefore depend on nothing but (S, i): the same seed
+// gives the same results for any thread count or scheduling.
+#include <cmath>
+#include <cstdint>
+
+namespace statlin {
+
+class SampleStream {
+ public:
+  SampleStream(std::uint64_t seed, std::uint64_t sample) {
+    std::uint64_t x = seed ^ (0x9E3779B97F4A7C15ull * (sample + 1));
+    for (auto& w : s_) w = splitmix64(x);
+  }
+
+  std::uint64_t next() {
+    const std::uint64_t result = rotl(s_[0] + s_[3], 23) + s_[0];
+    const std::uint64_t t = s_[1] << 17;
+    s_[2] ^= s_[0];
+    s_[3] ^= s_[1];
+    s_[1] ^= s_[2];
+    s_[0] ^= s_[3];
+    s_[2] ^= t;
+    s_[3] = rotl(s_[3], 45);
+    return result;
+  }
+
+  // Uniform in (0, 1): 53 random bits, never 0 (so log is safe).
+  double uniform() { return (static_cast<double>(next() >> 11) + 0.5) * 0x1.0p-53; }
+
+  // Standard normal by Box–Muller, two at a time.
+  double normal() {
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
+    const double r = std::sqrt(-2.0 * std::log(uniform()));
+    const double a = 6.283185307179586 * uniform();
+    spare_ = r * std::sin(a);
+    has_spare_ = true;
+    return r * std::cos(a);
+  }
+
+ private:
+  static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  static std::uint64_t splitmix64(std::uint64_t& x) {
+    std::uint64_t z = (x += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  std::uint64_t s_[4];
+  double spare_ = 0.0;
+  bool has_spare_ = false;
+};
+
+}  // namespace statlin

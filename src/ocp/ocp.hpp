@@ -1,0 +1,62 @@
+#pragma once
+// The generic OCP that every method works on: a flat state z with dynamics
+// z' = F(z, u), running cost l(z, u), terminal cost Phi(z), path constraints
+// c(z, u) >= 0, and the true SDE it approximates (for Monte Carlo).
+//
+// A problem (problems/) is a templated model; `make_ocp` wraps its
+// MomentSystem (or DeterministicSystem) behind this run-time interface, which
+// exists because the CLI picks the problem by name. All methods are const and
+// allocation-free, so one Ocp is shared by every thread.
+//
+// Matrices are column-major (Eigen's default) unless stated otherwise.
+#include <Eigen/Dense>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "model/problem_data.hpp"
+
+namespace statlin {
+
+class Ocp {
+ public:
+  virtual ~Ocp() = default;
+
+  virtual const ProblemData& data() const = 0;
+  virtual int nx() const = 0;      // dimension of the model state (the mean)
+  virtual int nz() const = 0;      // dimension of the flat OCP state
+  virtual int nu() const = 0;      // control dimension
+  virtual int nc() const = 0;      // number of path constraints
+  virtual int nw_max() const = 0;  // columns of the dispersion G
+  virtual bool has_moments() const = 0;
+
+  virtual void rhs(const double* z, const double* u, double* dz) const = 0;
+  // F, and its Jacobians Fz (nz x nz) and Fu (nz x nu) by AD.
+  virtual void rhs_derivatives(const double* z, const double* u, double* dz, double* Fz,
+                               double* Fu) const = 0;
+
+  virtual double running_cost(const double* z, const double* u) const = 0;
+  virtual double terminal_cost(const double* z) const = 0;
+  // Gradients by AD: lz (nz), lu (nu); Phi_z (nz).
+  virtual void running_cost_gradient(const double* z, const double* u, double* lz,
+                                     double* lu) const = 0;
+  virtual void terminal_cost_gradient(const double* z, double* phi_z) const = 0;
+  virtual void path_constraints(const double* z, const double* u, double* c) const = 0;
+
+  // The true SDE dx = b(x, u) dt + G(x, u) dW on the model state (G row-major nx x nw_max).
+  virtual void sde_drift(const double* x, const double* u, double* dx) const = 0;
+  virtual void dispersion(const double* x, const double* u, double* G) const = 0;
+  virtual double control_norm(const double* m, const double* u) const = 0;
+
+  // ---- layout helpers -------------------------------------------------------
+  int nw() const { return data().nw; }
+  // z0 = (m0, packed P0) or x0.
+  Eigen::VectorXd initial_state() const;
+  Eigen::VectorXd mean(const double* z) const;
+  Eigen::MatrixXd covariance(const double* z) const;  // zero for a deterministic OCP
+  // Column names of z in trajectory.csv: m_<state>..., P_<a>_<b>...
+  std::vector<std::string> state_column_names() const;
+  std::vector<std::string> control_column_names() const;
+};
+
+}  // namespace statlin

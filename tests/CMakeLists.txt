@@ -1,0 +1,9 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+file(GLOB STATLIN_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+add_executable(statlin_tests ${STATLIN_TEST_SOURCES})
+target_link_libraries(statlin_tests PRIVATE statlin_problems GTest::gtest_main statlin_warnings)
+target_compile_definitions(statlin_tests PRIVATE STATLIN_BINARY="$<TARGET_FILE:statlin>"
+  STATLIN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(statlin_tests statlin)
+gtest_discover_tests(statlin_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
