@@ -19,8 +19,8 @@ struct DerivativeCheck {
   double analytic = 0.0, numeric = 0.0;
   std::string report() const {
     std::ostringstream s;
-    s << "max error " << max_error << " at (" << worst_row << ", " << worst_col
-      << "): analytic " << analytic << ", finite difference " << numeric;
+    s << "max error " << max_error << " at (" << worst_row << ", " << worst_col << "): analytic "
+      << analytic << ", finite difference " << numeric;
     return s.str();
   }
 };
@@ -63,6 +63,34 @@ inline DerivativeCheck check_jacobian(
     const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f, const Eigen::VectorXd& x,
     const Eigen::MatrixXd& analytic, double step = 1e-6) {
   return compare_jacobians(analytic, central_difference(f, x, step));
+}
+
+// For functions whose variables have very different natural scales (a gain
+// multiplying a position of 4e3 m next to a thrust level of order 1), no single
+// relative step suits every column: each column is differenced with steps
+// 1e-3 ... 1e-9 (times max(1, |x_j|)) and the one closest to the analytic
+// column is kept. A wrong derivative disagrees at every step, so the check
+// stays decisive without a step-size lottery.
+inline DerivativeCheck check_jacobian_best_step(
+    const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f, const Eigen::VectorXd& x,
+    const Eigen::MatrixXd& analytic) {
+  Eigen::MatrixXd best = Eigen::MatrixXd::Constant(analytic.rows(), analytic.cols(), NAN);
+  for (int j = 0; j < x.size(); ++j) {
+    double best_error = INFINITY;
+    for (double step = 1e-3; step >= 1e-9; step /= 10) {
+      const double h = step * std::max(1.0, std::abs(x(j)));
+      Eigen::VectorXd xp = x, xm = x;
+      xp(j) += h;
+      xm(j) -= h;
+      const Eigen::VectorXd col = (f(xp) - f(xm)) / (2 * h);
+      const double e = compare_jacobians(analytic.col(j), col).max_error;
+      if (e < best_error) {
+        best_error = e;
+        best.col(j) = col;
+      }
+    }
+  }
+  return compare_jacobians(analytic, best);
 }
 
 }  // namespace statlin

@@ -42,6 +42,32 @@ class Ocp {
                                      double* lu) const = 0;
   virtual void terminal_cost_gradient(const double* z, double* phi_z) const = 0;
   virtual void path_constraints(const double* z, const double* u, double* c) const = 0;
+  // Path-constraint Jacobians: cz (nc x nz), cu (nc x nu).
+  virtual void path_constraint_derivatives(const double* z, const double* u, double* c, double* cz,
+                                           double* cu) const = 0;
+
+  // The Hessian over w = (z, u), (nz+nu) x (nz+nu), of the node Lagrangian
+  //   a l(z, u) + mu . F(z, u) + rho . c(z, u)
+  // (the shape every transcription needs). For moment systems F and l are
+  // linear in P, so their P-P block is zero and only the rows of the nonlinear
+  // variables (m, u) are differentiated twice; `node_hessian_reference`
+  // differentiates everything twice, for tests.
+  virtual void node_hessian(const double* z, const double* u, double a, const double* mu,
+                            const double* rho, double* H) const = 0;
+  virtual void node_hessian_reference(const double* z, const double* u, double a, const double* mu,
+                                      const double* rho, double* H) const = 0;
+  // The Hessian of Phi (nz x nz).
+  virtual void terminal_cost_hessian(const double* z, double* H) const = 0;
+
+  // The cost split of DESIGN.md §4: l = L(m,u) + tr(Q P) + R(u), Phi = psi(m) + tr(Qf P).
+  struct RunningTerms {
+    double L = 0, trQP = 0, R = 0;
+  };
+  struct TerminalTerms {
+    double psi = 0, trQfP = 0;
+  };
+  virtual RunningTerms running_terms(const double* z, const double* u) const = 0;
+  virtual TerminalTerms terminal_terms(const double* z) const = 0;
 
   // The true SDE dx = b(x, u) dt + G(x, u) dW on the model state (G row-major nx x nw_max).
   virtual void sde_drift(const double* x, const double* u, double* dx) const = 0;

@@ -72,6 +72,114 @@ class OcpModel final : public Ocp {
     if constexpr (NC > 0) system_.path_constraints(z, u, c);
   }
 
+  void path_constraint_derivatives(const double* z, const double* u, double* c, double* cz,
+                                   double* cu) const override {
+    if constexpr (NC > 0) {
+      using J = ad::Jet<double, NZ + NU>;
+      J zj[NZ], uj[NU], cj[NC];
+      ad::seed(z, NZ, 0, zj);
+      ad::seed(u, NU, NZ, uj);
+      system_.path_constraints(zj, uj, cj);
+      for (int i = 0; i < NC; ++i) {
+        c[i] = cj[i].a;
+        for (int j = 0; j < NZ; ++j) cz[i + j * NC] = cj[i].v[j];
+        for (int j = 0; j < NU; ++j) cu[i + j * NC] = cj[i].v[NZ + j];
+      }
+    } else {
+      (void)z, (void)u, (void)c, (void)cz, (void)cu;
+    }
+  }
+
+  void node_hessian(const double* z, const double* u, double a, const double* mu, const double* rho,
+                    double* H) const override {
+    constexpr int N = NZ + NU;
+    Eigen::Map<Eigen::Matrix<double, N, N>> Hm(H);
+    if constexpr (System::has_moments) {
+      // F and l are linear in P: differentiate the rows of w = (m, u) twice
+      // (outer Jet over w, inner over all of (z, u)) and mirror; P-P stays zero.
+      constexpr int NW = NX + NU;
+      using Inner = ad::Jet<double, N>;
+      using Outer = ad::Jet<Inner, NW>;
+      Outer zj[NZ], uj[NU];
+      for (int i = 0; i < NZ; ++i) {
+        zj[i] = Outer(Inner(z[i]));
+        zj[i].a.v[i] = 1.0;
+        if (i < NX) zj[i].v[i].a = 1.0;
+      }
+      for (int i = 0; i < NU; ++i) {
+        uj[i] = Outer(Inner(u[i]));
+        uj[i].a.v[NZ + i] = 1.0;
+        uj[i].v[NX + i].a = 1.0;
+      }
+      const Outer phi = node_lagrangian(zj, uj, a, mu);
+      Hm.setZero();
+      auto w_index = [](int r) { return r < NX ? r : NZ + (r - NX); };
+      for (int r = 0; r < NW; ++r)
+        for (int col = 0; col < N; ++col) {
+          Hm(w_index(r), col) = phi.v[r].v[col];
+          Hm(col, w_index(r)) = phi.v[r].v[col];
+        }
+    } else {
+      node_hessian_reference(z, u, a, mu, nullptr, H);
+    }
+    if constexpr (NC > 0) {
+      if (rho != nullptr) Hm += constraint_hessian(z, u, rho);
+    }
+  }
+
+  void node_hessian_reference(const double* z, const double* u, double a, const double* mu,
+                              const double* rho, double* H) const override {
+    constexpr int N = NZ + NU;
+    using Inner = ad::Jet<double, N>;
+    using Outer = ad::Jet<Inner, N>;
+    Outer zj[NZ], uj[NU];
+    for (int i = 0; i < NZ; ++i) {
+      zj[i] = Outer(Inner(z[i]));
+      zj[i].a.v[i] = 1.0;
+      zj[i].v[i].a = 1.0;
+    }
+    for (int i = 0; i < NU; ++i) {
+      uj[i] = Outer(Inner(u[i]));
+      uj[i].a.v[NZ + i] = 1.0;
+      uj[i].v[NZ + i].a = 1.0;
+    }
+    const Outer phi = node_lagrangian(zj, uj, a, mu);
+    Eigen::Map<Eigen::Matrix<double, N, N>> Hm(H);
+    for (int r = 0; r < N; ++r)
+      for (int col = 0; col < N; ++col) Hm(r, col) = phi.v[r].v[col];
+    if constexpr (NC > 0) {
+      if (rho != nullptr) Hm += constraint_hessian(z, u, rho);
+    }
+  }
+
+  void terminal_cost_hessian(const double* z, double* H) const override {
+    using Inner = ad::Jet<double, NZ>;
+    using Outer = ad::Jet<Inner, NZ>;
+    Outer zj[NZ];
+    for (int i = 0; i < NZ; ++i) {
+      zj[i] = Outer(Inner(z[i]));
+      zj[i].a.v[i] = 1.0;
+      zj[i].v[i].a = 1.0;
+    }
+    const Outer phi = system_.terminal_cost(zj);
+    for (int r = 0; r < NZ; ++r)
+      for (int col = 0; col < NZ; ++col) H[r + col * NZ] = phi.v[r].v[col];
+  }
+
+  RunningTerms running_terms(const double* z, const double* u) const override {
+    RunningTerms t;
+    t.L = system_.model.running_cost(z, u);
+    t.R = system_.model.regularization(u);
+    t.trQP = system_.running_cost(z, u) - t.L - t.R;
+    return t;
+  }
+  TerminalTerms terminal_terms(const double* z) const override {
+    TerminalTerms t;
+    t.psi = system_.model.terminal_cost(z);
+    t.trQfP = system_.terminal_cost(z) - t.psi;
+    return t;
+  }
+
   void sde_drift(const double* x, const double* u, double* dx) const override {
     system_.model.sde_drift(x, u, dx);
   }
@@ -83,6 +191,41 @@ class OcpModel final : public Ocp {
   }
 
  private:
+  template <class T>
+  T node_lagrangian(const T* z, const T* u, double a, const double* mu) const {
+    T F[NZ];
+    system_.F(z, u, F);
+    T phi = a * system_.running_cost(z, u);
+    for (int i = 0; i < NZ; ++i)
+      if (mu[i] != 0.0) phi += mu[i] * F[i];
+    return phi;
+  }
+
+  // Path constraints are cheap (no A inside): a full second-order Jet.
+  Eigen::Matrix<double, NZ + NU, NZ + NU> constraint_hessian(const double* z, const double* u,
+                                                             const double* rho) const {
+    constexpr int N = NZ + NU;
+    using Inner = ad::Jet<double, N>;
+    using Outer = ad::Jet<Inner, N>;
+    Outer zj[NZ], uj[NU], c[std::max(NC, 1)];
+    for (int i = 0; i < NZ; ++i) {
+      zj[i] = Outer(Inner(z[i]));
+      zj[i].a.v[i] = 1.0;
+      zj[i].v[i].a = 1.0;
+    }
+    for (int i = 0; i < NU; ++i) {
+      uj[i] = Outer(Inner(u[i]));
+      uj[i].a.v[NZ + i] = 1.0;
+      uj[i].v[NZ + i].a = 1.0;
+    }
+    system_.path_constraints(zj, uj, c);
+    Eigen::Matrix<double, N, N> H = Eigen::Matrix<double, N, N>::Zero();
+    for (int k = 0; k < NC; ++k)
+      for (int r = 0; r < N; ++r)
+        for (int col = 0; col < N; ++col) H(r, col) += rho[k] * c[k].v[r].v[col];
+    return H;
+  }
+
   System system_;
 };
 
