@@ -76,9 +76,18 @@ add_library(statlin_problems
 target_include_directories(statlin_problems PUBLIC ${CMAKE_SOURCE_DIR}/problems)
 target_link_libraries(statlin_problems PUBLIC statlin_core PRIVATE statlin_warnings)
 
+# ---- direct methods (direct/): collocation and multiple shooting, IPOPT ---------
+add_library(statlin_direct
+  direct/ipopt_solver.cpp
+  direct/collocation.cpp
+  direct/solution_output.cpp
+)
+target_include_directories(statlin_direct PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(statlin_direct PUBLIC statlin_core PkgConfig::IPOPT PRIVATE statlin_warnings)
+
 # ---- command line ----------------------------------------------------------------
 add_executable(statlin src/cli/main.cpp src/cli/commands.cpp)
-target_link_libraries(statlin PRIVATE statlin_problems CLI11::CLI11 statlin_warnings)
+target_link_libraries(statlin PRIVATE statlin_problems statlin_direct CLI11::CLI11 statlin_warnings)
 
 if(STATLIN_BUILD_TESTS)
   enable_testing()

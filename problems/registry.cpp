@@ -56,6 +56,18 @@ ProblemEntry find_problem(const std::string& name) {
   throw InputError("unknown problem '" + name + "' (built in: " + known + ")");
 }
 
+ProblemInstance load_problem_from_toml(const std::string& text, const std::string& source,
+                                       const std::vector<std::string>& overrides) {
+  const Config raw = Config::from_toml(text, source);
+  if (!raw.has("problem")) throw InputError(source + ": missing config key 'problem'");
+  ProblemEntry entry = find_problem(raw.string("problem"));
+  Config config = Config::from_toml(entry.default_config, "defaults of " + entry.name);
+  config.merge_toml(text, source);
+  for (const auto& o : overrides) config.apply_override(o);
+  auto ocp = entry.make(config);
+  return {std::move(entry), std::move(config), std::move(ocp)};
+}
+
 ProblemInstance load_problem(const std::string& config_argument,
                              const std::vector<std::string>& overrides) {
   std::string name = config_argument;

@@ -35,4 +35,8 @@ struct ProblemInstance {
 ProblemInstance load_problem(const std::string& config_argument,
                              const std::vector<std::string>& overrides);
 
+// The same from TOML text (e.g. the effective config stored in a solution.json).
+ProblemInstance load_problem_from_toml(const std::string& text, const std::string& source,
+                                       const std::vector<std::string>& overrides = {});
+
 }  // namespace statlin

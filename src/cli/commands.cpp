@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "core/errors.hpp"
 #include "integrators/cvodes_integrator.hpp"
@@ -11,6 +12,8 @@
 #include "io/csv.hpp"
 #include "io/outputs.hpp"
 #include "montecarlo/monte_carlo.hpp"
+#include "direct/collocation.hpp"
+#include "direct/solution_output.hpp"
 #include "registry.hpp"
 
 namespace statlin::cli {
@@ -133,6 +136,136 @@ Action add_simulate_command(CLI::App& app) {
       write_file_atomically((dir / "mc.json").string(), mc_json_text);
       write_file_atomically((dir / "mc_errors.csv").string(), mc_errors_text);
     }
+    return 0;
+  };
+}
+
+Action add_solve_command(CLI::App& app) {
+  struct Args {
+    std::string config, method = "direct", scheme = "trapezoidal", init, out;
+    int nodes = 0, max_iter = 3000, print_level = 0;
+    double max_wall = 600.0, tol = 1e-8;
+    bool lbfgs = false, no_scaling = false;
+    std::vector<std::string> overrides;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand("solve", "solve the SL optimal control problem");
+  cmd->add_option("config", a->config, "built-in problem name or TOML file")->required();
+  cmd->add_option("--method", a->method, "direct | multiple-shooting | indirect");
+  cmd->add_option("--nodes", a->nodes, "grid nodes (default: the config's `nodes`)");
+  cmd->add_option("--scheme", a->scheme, "trapezoidal | hermite-simpson");
+  cmd->add_option("--init", a->init, "start from a solution.json");
+  cmd->add_option("--max-iter", a->max_iter, "NLP iteration limit");
+  cmd->add_option("--max-wall", a->max_wall, "NLP time limit in seconds");
+  cmd->add_option("--tol", a->tol, "NLP tolerance");
+  cmd->add_flag("--lbfgs", a->lbfgs, "L-BFGS Hessian approximation instead of the exact AD Hessian");
+  cmd->add_flag("--no-scaling", a->no_scaling, "IPOPT's gradient-based scaling instead of ours");
+  cmd->add_option("--print-level", a->print_level, "IPOPT print level (0-12)");
+  cmd->add_option("--set", a->overrides, "override a config key: key=value");
+  cmd->add_option("--out", a->out, "output directory")->required();
+  return [a] {
+    ProblemInstance problem = load_problem(a->config, a->overrides);
+    if (a->method != "direct")
+      throw InputError("--method '" + a->method + "' is not available yet (available: direct)");
+    DirectOptions options;
+    options.nodes = a->nodes > 0 ? a->nodes : static_cast<int>(problem.config.integer("nodes"));
+    if (options.nodes < 3) throw InputError("--nodes must be at least 3");
+    if (a->scheme == "trapezoidal")
+      options.scheme = Scheme::trapezoidal;
+    else if (a->scheme == "hermite-simpson")
+      options.scheme = Scheme::hermite_simpson;
+    else
+      throw InputError("--scheme must be trapezoidal or hermite-simpson");
+    if (a->max_iter < 0 || !(a->max_wall > 0) || !(a->tol > 0))
+      throw InputError("--max-iter, --max-wall and --tol must be positive");
+    options.ipopt.max_iter = a->max_iter;
+    options.ipopt.max_wall_s = a->max_wall;
+    options.ipopt.tol = a->tol;
+    options.ipopt.exact_hessian = !a->lbfgs;
+    options.ipopt.user_scaling = !a->no_scaling;
+    options.ipopt.print_level = a->print_level;
+    std::optional<InitialGuess> guess;
+    if (!a->init.empty()) {
+      StoredSolution stored = read_solution(a->init);
+      if (stored.problem != problem.entry.name)
+        throw InputError(a->init + ": a solution of '" + stored.problem + "', not '" +
+                         problem.entry.name + "'");
+      if (stored.guess.z.rows() != problem.ocp->nz() || stored.guess.u.rows() != problem.ocp->nu())
+        throw InputError(a->init + ": state or control dimension differs from the problem");
+      guess = stored.guess;
+    }
+    const DirectSolution sol = solve_collocation(problem.ocp, options, guess ? &*guess : nullptr);
+    const SolutionChecks checks = check_solution(problem.ocp, sol);
+    const nlohmann::json j = solution_json(*problem.ocp, sol, checks, problem.entry.name,
+                                           problem.config.to_json(), problem.config.to_toml());
+    ensure_directory(a->out);
+    const std::filesystem::path dir(a->out);
+    write_file_atomically((dir / "solution.json").string(), j.dump(2) + "\n");
+    write_file_atomically((dir / "trajectory.csv").string(), solution_trajectory_csv(*problem.ocp, sol));
+    std::cout << sol.summary.report() << "\n";
+    std::printf("tf %.6g s, cost %.10g (fuel %.6g, terminal cov %.6g, running cov %.6g, regularization %.6g)\n",
+                sol.tf, sol.cost.total, sol.cost.fuel, sol.cost.terminal_cov, sol.cost.running_cov,
+                sol.cost.regularization);
+    if (!sol.summary.converged) {
+      std::cerr << "statlin: the NLP did not converge (" << sol.summary.termination
+                << "); diagnostics in " << (dir / "solution.json").string() << "\n";
+      return 1;
+    }
+    return 0;
+  };
+}
+
+Action add_mc_command(CLI::App& app) {
+  struct Args {
+    std::string solution, out;
+    long samples = 1000;
+    std::uint64_t seed = 1;
+    int threads = 1, steps = 10000, outputs = 201;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand("mc", "Monte Carlo of a solution's control law on the true SDE");
+  cmd->add_option("solution", a->solution, "solution.json")->required();
+  cmd->add_option("--samples", a->samples, "samples")->required();
+  cmd->add_option("--seed", a->seed, "seed");
+  cmd->add_option("--threads", a->threads, "threads");
+  cmd->add_option("--steps", a->steps, "Euler-Maruyama steps on [0, tf]");
+  cmd->add_option("--outputs", a->outputs, "moment snapshots (uniform in t)");
+  cmd->add_option("--out", a->out, "output directory")->required();
+  return [a] {
+    if (a->samples < 2) throw InputError("--samples must be at least 2");
+    if (a->threads < 1) throw InputError("--threads must be at least 1");
+    if (a->outputs < 2 || a->steps < 1 || a->steps % (a->outputs - 1) != 0)
+      throw InputError("--steps must be a positive multiple of --outputs minus 1");
+    const StoredSolution stored = read_solution(a->solution);
+    ProblemInstance problem = load_problem_from_toml(stored.config_toml, a->solution);
+    const Ocp& ocp = *problem.ocp;
+    if (stored.law.nu() != ocp.nu()) throw InputError(a->solution + ": control dimension differs");
+    MonteCarloOptions options;
+    options.samples = a->samples;
+    options.seed = a->seed;
+    options.threads = a->threads;
+    options.steps = a->steps;
+    options.outputs = a->outputs;
+    const MonteCarloResult mc = run_monte_carlo(ocp, stored.tf, stored.law, options);
+    IntegratorOptions iopt;
+    iopt.rtol = 1e-10;
+    iopt.atol = 1e-10;
+    CvodesIntegrator integrator(problem.ocp, iopt);
+    const Trajectory sl = integrator.integrate(ocp.initial_state(), stored.tf, stored.law,
+                                               uniform_grid(a->outputs));
+    const MomentErrors errors = compare_moments(ocp, mc, sl);
+    nlohmann::json j = mc_json(ocp, mc, errors, sl);
+    j["solution"] = a->solution;
+    ensure_directory(a->out);
+    const std::filesystem::path dir(a->out);
+    write_file_atomically((dir / "mc.json").string(), j.dump(2) + "\n");
+    write_file_atomically((dir / "mc_errors.csv").string(), mc_errors_csv(ocp, mc, errors));
+    const Eigen::VectorXd sl_std =
+        ocp.covariance(sl.z.col(sl.z.cols() - 1).data()).diagonal().cwiseMax(0.0).cwiseSqrt();
+    std::cout << "state     SL std        MC std (95% CI)\n";
+    for (int i = 0; i < ocp.nx(); ++i)
+      std::printf("%-8s %12.5g  %12.5g +- %.2g\n", ocp.data().state_names[i].c_str(), sl_std(i),
+                  mc.final_std(i), mc.final_std_ci(i));
     return 0;
   };
 }

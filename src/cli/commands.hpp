@@ -12,5 +12,7 @@ using Action = std::function<int()>;
 
 Action add_problems_command(CLI::App& app);
 Action add_simulate_command(CLI::App& app);
+Action add_solve_command(CLI::App& app);
+Action add_mc_command(CLI::App& app);
 
 }  // namespace statlin::cli

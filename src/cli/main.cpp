@@ -10,6 +10,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   auto problems = statlin::cli::add_problems_command(app);
   auto simulate = statlin::cli::add_simulate_command(app);
+  auto solve = statlin::cli::add_solve_command(app);
+  auto mc = statlin::cli::add_mc_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -23,6 +25,8 @@ int main(int argc, char** argv) {
   try {
     if (app.got_subcommand("problems")) return problems();
     if (app.got_subcommand("simulate")) return simulate();
+    if (app.got_subcommand("solve")) return solve();
+    if (app.got_subcommand("mc")) return mc();
   } catch (const statlin::InputError& e) {
     std::cerr << "statlin: " << e.what() << "\n";
     return 2;

@@ -1,0 +1,477 @@
+#include "direct/collocation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+
+#include "core/errors.hpp"
+#include "integrators/cvodes_integrator.hpp"
+
+namespace statlin {
+
+namespace {
+
+constexpr double inf = std::numeric_limits<double>::infinity();
+
+// A block of nz defect rows:  sum_lin c z_p  -  tf sum_F beta F(z_p, u_p)  = 0.
+struct Defect {
+  std::vector<std::pair<int, double>> linear;  // (point, c)
+  std::vector<std::pair<int, double>> rhs;     // (point, beta)
+};
+
+// The transcription as a sparse NLP. Variables are grouped per collocation
+// point, x = [z_0, u_0, z_1, u_1, ..., tf], so the Jacobian is block banded.
+class CollocationNlp final : public NlpProblem {
+ public:
+  CollocationNlp(std::shared_ptr<const Ocp> ocp, const DirectOptions& options,
+                 const InitialGuess& guess)
+      : ocp_(std::move(ocp)), opt_(options) {
+    const Ocp& o = *ocp_;
+    nz_ = o.nz();
+    nu_ = o.nu();
+    nc_ = o.nc();
+    nw_ = nz_ + nu_;
+    const int N = options.nodes;
+    if (N < 3) throw InputError("--nodes must be at least 3");
+    const double ds = 1.0 / (N - 1);
+    hs_ = options.scheme == Scheme::hermite_simpson;
+    points_ = hs_ ? 2 * N - 1 : N;
+    free_tf_ = o.data().tf.free;
+    weight_.assign(points_, 0.0);
+    for (int k = 0; k + 1 < N; ++k) {
+      if (!hs_) {
+        defects_.push_back({{{k + 1, 1.0}, {k, -1.0}}, {{k, ds / 2}, {k + 1, ds / 2}}});
+        weight_[k] += ds / 2;
+        weight_[k + 1] += ds / 2;
+      } else {
+        const int a = 2 * k, c = 2 * k + 1, b = 2 * k + 2;
+        // Simpson: z_b - z_a - (h/6)(F_a + 4 F_c + F_b);
+        // Hermite: z_c - (z_a + z_b)/2 - (h/8)(F_a - F_b).
+        defects_.push_back({{{b, 1.0}, {a, -1.0}}, {{a, ds / 6}, {c, 4 * ds / 6}, {b, ds / 6}}});
+        defects_.push_back({{{c, 1.0}, {a, -0.5}, {b, -0.5}}, {{a, ds / 8}, {b, -ds / 8}}});
+        weight_[a] += ds / 6;
+        weight_[c] += 4 * ds / 6;
+        weight_[b] += ds / 6;
+      }
+    }
+    for (int p = 0; p < points_; ++p)
+      if (!hs_ || p % 2 == 0) constrained_points_.push_back(p);
+    point_defects_.resize(points_);
+    for (int d = 0; d < static_cast<int>(defects_.size()); ++d)
+      for (auto [p, beta] : defects_[d].rhs) point_defects_[p].push_back({d, beta});
+
+    n_ = points_ * nw_ + (free_tf_ ? 1 : 0);
+    m_ = static_cast<int>(defects_.size()) * nz_ + static_cast<int>(constrained_points_.size()) * nc_;
+    build_jacobian_structure();
+    build_hessian_structure();
+
+    // Start: the guess interpolated onto the collocation points.
+    x0_.resize(n_);
+    for (int p = 0; p < points_; ++p) {
+      const double s = static_cast<double>(p) / (points_ - 1);
+      interpolate(guess, s, x0_.data() + p * nw_);
+    }
+    if (free_tf_) x0_(n_ - 1) = std::clamp(guess.tf, o.data().tf.min, o.data().tf.max);
+    tf_fixed_ = o.data().tf.value;
+    scratch_.resize(points_);
+  }
+
+  int num_variables() const override { return n_; }
+  int num_constraints() const override { return m_; }
+  int points() const { return points_; }
+  bool hermite_simpson() const { return hs_; }
+  const std::vector<double>& weights() const { return weight_; }
+  int num_defect_rows() const { return static_cast<int>(defects_.size()) * nz_; }
+  double tf(const double* x) const { return free_tf_ ? x[n_ - 1] : tf_fixed_; }
+
+  void bounds(double* xl, double* xu, double* gl, double* gu) const override {
+    const ProblemData& d = ocp_->data();
+    const Eigen::VectorXd z0 = ocp_->initial_state();
+    for (int p = 0; p < points_; ++p) {
+      double* l = xl + p * nw_;
+      double* u = xu + p * nw_;
+      for (int i = 0; i < nz_; ++i) l[i] = -inf, u[i] = inf;
+      for (int i = 0; i < nu_; ++i) l[nz_ + i] = d.u_lower(i), u[nz_ + i] = d.u_upper(i);
+    }
+    for (int i = 0; i < nz_; ++i) xl[i] = xu[i] = z0(i);
+    const int last = (points_ - 1) * nw_;
+    for (const auto& t : d.target) xl[last + t.index] = xu[last + t.index] = t.value;
+    if (free_tf_) xl[n_ - 1] = d.tf.min, xu[n_ - 1] = d.tf.max;
+    const int nd = num_defect_rows();
+    for (int r = 0; r < nd; ++r) gl[r] = gu[r] = 0.0;
+    for (int r = nd; r < m_; ++r) gl[r] = 0.0, gu[r] = inf;
+  }
+
+  void initial_point(double* x) const override { std::copy(x0_.data(), x0_.data() + n_, x); }
+
+  double objective(const double* x) override {
+    const double T = tf(x);
+    double J = ocp_->terminal_cost(x + (points_ - 1) * nw_);
+    for (int p = 0; p < points_; ++p) J += T * weight_[p] * ocp_->running_cost(zp(x, p), up(x, p));
+    return J;
+  }
+
+  void objective_gradient(const double* x, double* grad) override {
+    std::fill(grad, grad + n_, 0.0);
+    const double T = tf(x);
+    std::vector<double> lz(nz_), lu(nu_);
+    double dtf = 0.0;
+    for (int p = 0; p < points_; ++p) {
+      ocp_->running_cost_gradient(zp(x, p), up(x, p), lz.data(), lu.data());
+      const double w = T * weight_[p];
+      for (int i = 0; i < nz_; ++i) grad[p * nw_ + i] += w * lz[i];
+      for (int i = 0; i < nu_; ++i) grad[p * nw_ + nz_ + i] += w * lu[i];
+      dtf += weight_[p] * ocp_->running_cost(zp(x, p), up(x, p));
+    }
+    std::vector<double> phi(nz_);
+    ocp_->terminal_cost_gradient(zp(x, points_ - 1), phi.data());
+    for (int i = 0; i < nz_; ++i) grad[(points_ - 1) * nw_ + i] += phi[i];
+    if (free_tf_) grad[n_ - 1] = dtf;
+  }
+
+  void constraints(const double* x, double* g) override {
+    const double T = tf(x);
+    std::vector<Eigen::VectorXd> F(points_, Eigen::VectorXd(nz_));
+    for (int p = 0; p < points_; ++p) ocp_->rhs(zp(x, p), up(x, p), F[p].data());
+    for (int d = 0; d < static_cast<int>(defects_.size()); ++d) {
+      Eigen::Map<Eigen::VectorXd> gd(g + d * nz_, nz_);
+      gd.setZero();
+      for (auto [p, c] : defects_[d].linear) gd += c * Eigen::Map<const Eigen::VectorXd>(zp(x, p), nz_);
+      for (auto [p, beta] : defects_[d].rhs) gd -= (T * beta) * F[p];
+    }
+    double* gc = g + num_defect_rows();
+    for (std::size_t q = 0; q < constrained_points_.size(); ++q) {
+      const int p = constrained_points_[q];
+      if (nc_ > 0) ocp_->path_constraints(zp(x, p), up(x, p), gc + q * nc_);
+    }
+  }
+
+  const std::vector<int>& jacobian_rows() const override { return jac_rows_; }
+  const std::vector<int>& jacobian_cols() const override { return jac_cols_; }
+
+  void jacobian_values(const double* x, double* values) override {
+    const double T = tf(x);
+    std::fill(values, values + jac_rows_.size(), 0.0);
+    for (int p = 0; p < points_; ++p) {
+      auto& s = scratch_[p];
+      s.F.resize(nz_);
+      s.Fz.resize(nz_, nz_);
+      s.Fu.resize(nz_, nu_);
+      ocp_->rhs_derivatives(zp(x, p), up(x, p), s.F.data(), s.Fz.data(), s.Fu.data());
+    }
+    for (int d = 0; d < static_cast<int>(defects_.size()); ++d) {
+      const auto& idx = defect_index_[d];
+      for (std::size_t t = 0; t < defects_[d].linear.size(); ++t) {
+        const double c = defects_[d].linear[t].second;
+        for (int i = 0; i < nz_; ++i) values[idx.linear[t][i]] += c;
+      }
+      for (std::size_t t = 0; t < defects_[d].rhs.size(); ++t) {
+        const auto [p, beta] = defects_[d].rhs[t];
+        const auto& s = scratch_[p];
+        const auto& block = idx.rhs[t];
+        for (int j = 0; j < nz_; ++j)
+          for (int i = 0; i < nz_; ++i) values[block[i + j * nz_]] -= T * beta * s.Fz(i, j);
+        for (int j = 0; j < nu_; ++j)
+          for (int i = 0; i < nz_; ++i) values[block[i + (nz_ + j) * nz_]] -= T * beta * s.Fu(i, j);
+        if (free_tf_)
+          for (int i = 0; i < nz_; ++i) values[idx.tf[i]] -= beta * s.F(i);
+      }
+    }
+    if (nc_ > 0) {
+      Eigen::VectorXd c(nc_);
+      Eigen::MatrixXd cz(nc_, nz_), cu(nc_, nu_);
+      for (std::size_t q = 0; q < constrained_points_.size(); ++q) {
+        const int p = constrained_points_[q];
+        ocp_->path_constraint_derivatives(zp(x, p), up(x, p), c.data(), cz.data(), cu.data());
+        const auto& block = path_index_[q];
+        for (int j = 0; j < nz_; ++j)
+          for (int i = 0; i < nc_; ++i) values[block[i + j * nc_]] += cz(i, j);
+        for (int j = 0; j < nu_; ++j)
+          for (int i = 0; i < nc_; ++i) values[block[i + (nz_ + j) * nc_]] += cu(i, j);
+      }
+    }
+  }
+
+  const std::vector<int>& hessian_rows() const override { return hess_rows_; }
+  const std::vector<int>& hessian_cols() const override { return hess_cols_; }
+
+  void hessian_values(const double* x, double sigma, const double* lambda,
+                      double* values) override {
+    const double T = tf(x);
+    std::fill(values, values + hess_rows_.size(), 0.0);
+    Eigen::MatrixXd H(nw_, nw_);
+    Eigen::VectorXd mu(nz_), F(nz_), lz(nz_), lu(nu_);
+    Eigen::MatrixXd Fz(nz_, nz_), Fu(nz_, nu_);
+    std::vector<double> rho(std::max(nc_, 1), 0.0);
+    const double* lambda_c = lambda + num_defect_rows();
+    std::vector<int> constraint_slot(points_, -1);
+    for (std::size_t q = 0; q < constrained_points_.size(); ++q) constraint_slot[constrained_points_[q]] = static_cast<int>(q);
+    for (int p = 0; p < points_; ++p) {
+      // The node Lagrangian tf (sigma w_p l + mu_tilde . F) + rho . c, mu_tilde = -sum beta nu_d.
+      mu.setZero();
+      for (auto [d, beta] : point_defects_[p])
+        mu -= beta * Eigen::Map<const Eigen::VectorXd>(lambda + d * nz_, nz_);
+      const int q = constraint_slot[p];
+      for (int i = 0; i < nc_; ++i) rho[i] = q >= 0 ? lambda_c[q * nc_ + i] : 0.0;
+      const Eigen::VectorXd tmu = T * mu;
+      ocp_->node_hessian(zp(x, p), up(x, p), sigma * T * weight_[p], tmu.data(),
+                         nc_ > 0 ? rho.data() : nullptr, H.data());
+      const auto& block = hess_point_index_[p];
+      for (int c = 0; c < nw_; ++c)
+        for (int r = c; r < nw_; ++r)
+          if (block[r + c * nw_] >= 0) values[block[r + c * nw_]] += H(r, c);
+      if (free_tf_) {
+        ocp_->rhs_derivatives(zp(x, p), up(x, p), F.data(), Fz.data(), Fu.data());
+        ocp_->running_cost_gradient(zp(x, p), up(x, p), lz.data(), lu.data());
+        const Eigen::VectorXd gz = sigma * weight_[p] * lz + Fz.transpose() * mu;
+        const Eigen::VectorXd gu = sigma * weight_[p] * lu + Fu.transpose() * mu;
+        for (int j = 0; j < nz_; ++j) values[hess_tf_index_[p][j]] += gz(j);
+        for (int j = 0; j < nu_; ++j) values[hess_tf_index_[p][nz_ + j]] += gu(j);
+      }
+    }
+    Eigen::MatrixXd Hphi(nz_, nz_);
+    ocp_->terminal_cost_hessian(zp(x, points_ - 1), Hphi.data());
+    for (int c = 0; c < nz_; ++c)
+      for (int r = c; r < nz_; ++r)
+        if (Hphi(r, c) != 0.0) values[hess_terminal_index_[r + c * nz_]] += sigma * Hphi(r, c);
+  }
+
+  void typical_magnitudes(double& objective, std::vector<double>& xs,
+                          std::vector<double>& gs) const override {
+    if (!opt_.ipopt.user_scaling) return;
+    // Each z component by its largest magnitude over the starting trajectory
+    // (off-diagonal covariances by the geometric mean of their diagonals);
+    // defects in the units of their state; controls and constraints as they are.
+    Eigen::VectorXd typ = Eigen::VectorXd::Ones(nz_);
+    for (int i = 0; i < nz_; ++i) {
+      double m = 0.0;
+      for (int p = 0; p < points_; ++p) m = std::max(m, std::abs(x0_(p * nw_ + i)));
+      typ(i) = std::max(m, 1e-8);
+    }
+    const int nx = ocp_->nx();
+    if (ocp_->has_moments()) {
+      int k = nx;
+      std::vector<double> diag(nx);
+      for (int i = 0; i < nx; ++i)
+        for (int j = i; j < nx; ++j, ++k)
+          if (i == j) diag[i] = std::max(typ(k), 1e-8);
+      k = nx;
+      for (int i = 0; i < nx; ++i)
+        for (int j = i; j < nx; ++j, ++k) typ(k) = std::sqrt(diag[i] * diag[j]);
+    }
+    for (int i = 0; i < nx; ++i) typ(i) = std::max(typ(i), 1.0);
+    xs.assign(n_, 1.0);
+    for (int p = 0; p < points_; ++p)
+      for (int i = 0; i < nz_; ++i) xs[p * nw_ + i] = typ(i);
+    if (free_tf_) xs[n_ - 1] = std::max(1.0, x0_(n_ - 1));
+    gs.assign(m_, 1.0);
+    for (int d = 0; d < static_cast<int>(defects_.size()); ++d)
+      for (int i = 0; i < nz_; ++i) gs[d * nz_ + i] = typ(i);
+    auto* self = const_cast<CollocationNlp*>(this);
+    objective = std::max(1.0, std::abs(self->objective(x0_.data())));
+  }
+
+  const double* zp(const double* x, int p) const { return x + p * nw_; }
+  const double* up(const double* x, int p) const { return x + p * nw_ + nz_; }
+  int variables_per_point() const { return nw_; }
+
+ private:
+  void interpolate(const InitialGuess& g, double s, double* out) const {
+    const auto& S = g.s;
+    int k = static_cast<int>(std::upper_bound(S.begin(), S.end(), s) - S.begin()) - 1;
+    k = std::clamp(k, 0, static_cast<int>(S.size()) - 2);
+    const double th = std::clamp((s - S[k]) / (S[k + 1] - S[k]), 0.0, 1.0);
+    for (int i = 0; i < nz_; ++i) out[i] = (1 - th) * g.z(i, k) + th * g.z(i, k + 1);
+    for (int i = 0; i < nu_; ++i) out[nz_ + i] = (1 - th) * g.u(i, k) + th * g.u(i, k + 1);
+  }
+
+  int entry(std::map<std::pair<int, int>, int>& index, std::vector<int>& rows,
+            std::vector<int>& cols, int r, int c) {
+    auto [it, inserted] = index.emplace(std::make_pair(r, c), static_cast<int>(rows.size()));
+    if (inserted) {
+      rows.push_back(r);
+      cols.push_back(c);
+    }
+    return it->second;
+  }
+
+  void build_jacobian_structure() {
+    std::map<std::pair<int, int>, int> index;
+    defect_index_.resize(defects_.size());
+    for (int d = 0; d < static_cast<int>(defects_.size()); ++d) {
+      const int r0 = d * nz_;
+      auto& idx = defect_index_[d];
+      for (auto [p, beta] : defects_[d].rhs) {
+        (void)beta;
+        std::vector<int> block(static_cast<std::size_t>(nz_) * nw_);
+        for (int j = 0; j < nw_; ++j)
+          for (int i = 0; i < nz_; ++i)
+            block[i + j * nz_] = entry(index, jac_rows_, jac_cols_, r0 + i, p * nw_ + j);
+        idx.rhs.push_back(std::move(block));
+      }
+      for (auto [p, c] : defects_[d].linear) {
+        (void)c;
+        std::vector<int> diag(nz_);
+        for (int i = 0; i < nz_; ++i) diag[i] = entry(index, jac_rows_, jac_cols_, r0 + i, p * nw_ + i);
+        idx.linear.push_back(std::move(diag));
+      }
+      if (free_tf_) {
+        idx.tf.resize(nz_);
+        for (int i = 0; i < nz_; ++i) idx.tf[i] = entry(index, jac_rows_, jac_cols_, r0 + i, n_ - 1);
+      }
+    }
+    const int rc = num_defect_rows();
+    for (std::size_t q = 0; q < constrained_points_.size(); ++q) {
+      const int p = constrained_points_[q];
+      std::vector<int> block(static_cast<std::size_t>(nc_) * nw_);
+      for (int j = 0; j < nw_; ++j)
+        for (int i = 0; i < nc_; ++i)
+          block[i + j * nc_] =
+              entry(index, jac_rows_, jac_cols_, rc + static_cast<int>(q) * nc_ + i, p * nw_ + j);
+      path_index_.push_back(std::move(block));
+    }
+  }
+
+  void build_hessian_structure() {
+    std::map<std::pair<int, int>, int> index;
+    const int nx = ocp_->nx();
+    const bool moments = ocp_->has_moments();
+    // In a moment system F and l are linear in P: its P-P block is structurally zero
+    // (path constraints may be nonlinear in P, e.g. the chance constraints).
+    auto structural = [&](int r, int c) {
+      const bool rp = r >= nx && r < nz_, cp = c >= nx && c < nz_;
+      return !(moments && rp && cp && nc_ == 0);
+    };
+    hess_point_index_.assign(points_, std::vector<int>(static_cast<std::size_t>(nw_) * nw_, -1));
+    for (int p = 0; p < points_; ++p)
+      for (int c = 0; c < nw_; ++c)
+        for (int r = c; r < nw_; ++r)
+          if (structural(r, c))
+            hess_point_index_[p][r + c * nw_] =
+                entry(index, hess_rows_, hess_cols_, p * nw_ + r, p * nw_ + c);
+    hess_terminal_index_.assign(static_cast<std::size_t>(nz_) * nz_, -1);
+    const int last = (points_ - 1) * nw_;
+    for (int c = 0; c < nz_; ++c)
+      for (int r = c; r < nz_; ++r)
+        hess_terminal_index_[r + c * nz_] = entry(index, hess_rows_, hess_cols_, last + r, last + c);
+    if (free_tf_) {
+      hess_tf_index_.assign(points_, std::vector<int>(nw_));
+      for (int p = 0; p < points_; ++p)
+        for (int j = 0; j < nw_; ++j)
+          hess_tf_index_[p][j] = entry(index, hess_rows_, hess_cols_, n_ - 1, p * nw_ + j);
+    }
+  }
+
+  struct DefectIndex {
+    std::vector<std::vector<int>> linear, rhs;
+    std::vector<int> tf;
+  };
+  struct PointScratch {
+    Eigen::VectorXd F;
+    Eigen::MatrixXd Fz, Fu;
+  };
+
+  std::shared_ptr<const Ocp> ocp_;
+  DirectOptions opt_;
+  int nz_ = 0, nu_ = 0, nc_ = 0, nw_ = 0, points_ = 0, n_ = 0, m_ = 0;
+  bool hs_ = false, free_tf_ = true;
+  double tf_fixed_ = 1.0;
+  std::vector<Defect> defects_;
+  std::vector<double> weight_;
+  std::vector<int> constrained_points_;
+  std::vector<std::vector<std::pair<int, double>>> point_defects_;
+  std::vector<int> jac_rows_, jac_cols_, hess_rows_, hess_cols_;
+  std::vector<DefectIndex> defect_index_;
+  std::vector<std::vector<int>> path_index_, hess_point_index_, hess_tf_index_;
+  std::vector<int> hess_terminal_index_;
+  Eigen::VectorXd x0_;
+  std::vector<PointScratch> scratch_;
+};
+
+}  // namespace
+
+InitialGuess default_initial_guess(std::shared_ptr<const Ocp> ocp, int points) {
+  const ProblemData& d = ocp->data();
+  InitialGuess g;
+  g.tf = d.tf.value;
+  g.s = uniform_grid(points);
+  g.u = d.u_guess.replicate(1, points);
+  const Eigen::VectorXd z0 = ocp->initial_state();
+  try {
+    CvodesIntegrator integrator(ocp);
+    g.z = integrator.integrate(z0, g.tf, ControlLaw::constant(d.u_guess), g.s).z;
+  } catch (const SolverError&) {
+    g.z = z0.replicate(1, points);
+  }
+  return g;
+}
+
+CostSplit cost_split(const Ocp& ocp, double tf, const Eigen::MatrixXd& z, const Eigen::MatrixXd& u,
+                     const std::vector<double>& weights) {
+  CostSplit c;
+  for (int p = 0; p < z.cols(); ++p) {
+    const auto t = ocp.running_terms(z.col(p).data(), u.col(p).data());
+    c.fuel += tf * weights[p] * t.L;
+    c.running_cov += tf * weights[p] * t.trQP;
+    c.regularization += tf * weights[p] * t.R;
+  }
+  const auto f = ocp.terminal_terms(z.col(z.cols() - 1).data());
+  c.fuel += f.psi;
+  c.terminal_cov = f.trQfP;
+  c.total = c.fuel + c.running_cov + c.regularization + c.terminal_cov;
+  return c;
+}
+
+DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOptions& options,
+                                 const InitialGuess* guess) {
+  const int points = options.scheme == Scheme::hermite_simpson ? 2 * options.nodes - 1 : options.nodes;
+  const InitialGuess start = guess != nullptr ? *guess : default_initial_guess(ocp, points);
+  CollocationNlp nlp(ocp, options, start);
+  const NlpResult r = solve_with_ipopt(nlp, options.ipopt);
+
+  const int nz = ocp->nz(), nu = ocp->nu(), nc = ocp->nc(), N = options.nodes;
+  const int stride = nlp.hermite_simpson() ? 2 : 1;
+  DirectSolution sol;
+  sol.method = "direct";
+  sol.scheme = nlp.hermite_simpson() ? "hermite-simpson" : "trapezoidal";
+  sol.tf = nlp.tf(r.x.data());
+  sol.summary = r.summary;
+  sol.s = uniform_grid(N);
+  sol.z.resize(nz, N);
+  sol.u.resize(nu, N);
+  Eigen::MatrixXd zp(nz, nlp.points()), upts(nu, nlp.points());
+  for (int p = 0; p < nlp.points(); ++p) {
+    zp.col(p) = Eigen::Map<const Eigen::VectorXd>(nlp.zp(r.x.data(), p), nz);
+    upts.col(p) = Eigen::Map<const Eigen::VectorXd>(nlp.up(r.x.data(), p), nu);
+  }
+  for (int k = 0; k < N; ++k) {
+    sol.z.col(k) = zp.col(stride * k);
+    sol.u.col(k) = upts.col(stride * k);
+  }
+  sol.cost = cost_split(*ocp, sol.tf, zp, upts, nlp.weights());
+
+  // Costate: the multiplier of interval k's (Simpson) defect estimates lambda at
+  // its midpoint; nodes take the mean of their neighbours, the ends a linear
+  // extrapolation (second order, like the multipliers themselves).
+  const int K = N - 1;
+  Eigen::MatrixXd nu_k(nz, K);
+  const int blocks_per_interval = nlp.hermite_simpson() ? 2 : 1;
+  for (int k = 0; k < K; ++k)
+    nu_k.col(k) = r.lambda.segment(static_cast<Eigen::Index>(k) * blocks_per_interval * nz, nz);
+  sol.costate.resize(nz, N);
+  for (int k = 1; k < K; ++k) sol.costate.col(k) = 0.5 * (nu_k.col(k - 1) + nu_k.col(k));
+  if (K >= 2) {
+    sol.costate.col(0) = 1.5 * nu_k.col(0) - 0.5 * nu_k.col(1);
+    sol.costate.col(K) = 1.5 * nu_k.col(K - 1) - 0.5 * nu_k.col(K - 2);
+  } else {
+    sol.costate.col(0) = sol.costate.col(K) = nu_k.col(0);
+  }
+  sol.costate0 = sol.costate.col(0);
+  sol.path_constraints.resize(nc, N);
+  for (int k = 0; k < N && nc > 0; ++k)
+    ocp->path_constraints(sol.z.col(k).data(), sol.u.col(k).data(), sol.path_constraints.col(k).data());
+  return sol;
+}
+
+}  // namespace statlin

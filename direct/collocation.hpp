@@ -1,0 +1,63 @@
+#pragma once
+// Direct collocation of a generic OCP (the paper's method, on its own
+// transcription): N nodes on normalised time s in [0, 1] with t = s tf, tf a
+// decision variable when free; trapezoidal or separated Hermite–Simpson
+// defects; exact sparse constraint Jacobians and Lagrangian Hessians by AD;
+// IPOPT. Costate estimates come from the defect multipliers: with defects
+// written z_{k+1} - z_k - (h/2)(F_k + F_{k+1}) and IPOPT's Lagrangian
+// f + lambda.g, the multipliers obey the discrete form of
+// lambda' = l_z - F_z^T lambda, lambda(tf) = -Phi_z: the costate of the
+// maximum-form Hamiltonian H = lambda.F - l of DESIGN.md §1, without rescaling.
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "direct/nlp.hpp"
+#include "ocp/ocp.hpp"
+
+namespace statlin {
+
+enum class Scheme { trapezoidal, hermite_simpson };
+
+struct DirectOptions {
+  int nodes = 150;
+  Scheme scheme = Scheme::trapezoidal;
+  IpoptOptions ipopt;
+};
+
+// A trajectory to start from: z and u on normalised times s (interpolated linearly).
+struct InitialGuess {
+  std::vector<double> s;
+  Eigen::MatrixXd z, u;
+  double tf = 0.0;
+};
+
+struct CostSplit {
+  double total = 0, fuel = 0, terminal_cov = 0, running_cov = 0, regularization = 0;
+};
+
+struct DirectSolution {
+  std::string method, scheme;
+  double tf = 0.0;
+  std::vector<double> s;      // nodes (normalised)
+  Eigen::MatrixXd z, u;       // nz x N, nu x N
+  Eigen::MatrixXd costate;    // nz x N, in the convention of DESIGN.md §1
+  Eigen::VectorXd costate0;
+  Eigen::MatrixXd path_constraints;  // nc x N at the solution
+  CostSplit cost;
+  NlpSummary summary;
+};
+
+DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOptions& options,
+                                 const InitialGuess* guess = nullptr);
+
+// The default start: the problem's constant control guess, states integrated
+// under it (or held at z0 where that integration fails), tf = the guess.
+InitialGuess default_initial_guess(std::shared_ptr<const Ocp> ocp, int points);
+
+// The cost split of a trajectory sampled on `s` with quadrature weights w (sum w = 1).
+CostSplit cost_split(const Ocp& ocp, double tf, const Eigen::MatrixXd& z, const Eigen::MatrixXd& u,
+                     const std::vector<double>& weights);
+
+}  // namespace statlin

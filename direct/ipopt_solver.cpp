@@ -1,0 +1,194 @@
+// IPOPT behind the NlpProblem interface. IPOPT owns the TNLP through its own
+// reference-counted SmartPtr, so the adapter holds only a reference to ours.
+#include <coin/IpIpoptApplication.hpp>
+#include <coin/IpIpoptCalculatedQuantities.hpp>
+#include <coin/IpIpoptData.hpp>
+#include <coin/IpTNLP.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "core/errors.hpp"
+#include "nlp.hpp"
+
+namespace statlin {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using Ipopt::Index;
+using Ipopt::Number;
+
+class Adapter final : public Ipopt::TNLP {
+ public:
+  Adapter(NlpProblem& p, NlpResult& out, double& eval_s) : p_(p), out_(out), eval_s_(eval_s) {}
+
+  bool get_nlp_info(Index& n, Index& m, Index& nnz_jac, Index& nnz_h,
+                    IndexStyleEnum& style) override {
+    n = p_.num_variables();
+    m = p_.num_constraints();
+    nnz_jac = static_cast<Index>(p_.jacobian_rows().size());
+    nnz_h = static_cast<Index>(p_.hessian_rows().size());
+    style = C_STYLE;
+    return true;
+  }
+  bool get_bounds_info(Index, Number* x_l, Number* x_u, Index, Number* g_l,
+                       Number* g_u) override {
+    p_.bounds(x_l, x_u, g_l, g_u);
+    return true;
+  }
+  bool get_starting_point(Index, bool init_x, Number* x, bool, Number*, Number*, Index, bool,
+                          Number*) override {
+    if (init_x) p_.initial_point(x);
+    return true;
+  }
+  bool get_scaling_parameters(Number& obj_scaling, bool& use_x, Index n, Number* x_scaling,
+                              bool& use_g, Index m, Number* g_scaling) override {
+    double obj = 1.0;
+    std::vector<double> xs, gs;
+    p_.typical_magnitudes(obj, xs, gs);
+    obj_scaling = 1.0 / obj;
+    use_x = static_cast<Index>(xs.size()) == n;
+    use_g = static_cast<Index>(gs.size()) == m;
+    for (Index i = 0; use_x && i < n; ++i) x_scaling[i] = 1.0 / xs[i];
+    for (Index i = 0; use_g && i < m; ++i) g_scaling[i] = 1.0 / gs[i];
+    return true;
+  }
+  bool eval_f(Index, const Number* x, bool, Number& f) override {
+    Timer t(eval_s_);
+    f = p_.objective(x);
+    return std::isfinite(f);
+  }
+  bool eval_grad_f(Index n, const Number* x, bool, Number* grad) override {
+    Timer t(eval_s_);
+    p_.objective_gradient(x, grad);
+    return finite(grad, n);
+  }
+  bool eval_g(Index, const Number* x, bool, Index m, Number* g) override {
+    Timer t(eval_s_);
+    p_.constraints(x, g);
+    return finite(g, m);
+  }
+  bool eval_jac_g(Index, const Number* x, bool, Index, Index nele, Index* iRow, Index* jCol,
+                  Number* values) override {
+    Timer t(eval_s_);
+    if (values == nullptr) {
+      for (Index k = 0; k < nele; ++k) {
+        iRow[k] = p_.jacobian_rows()[k];
+        jCol[k] = p_.jacobian_cols()[k];
+      }
+      return true;
+    }
+    p_.jacobian_values(x, values);
+    return finite(values, nele);
+  }
+  bool eval_h(Index, const Number* x, bool, Number sigma, Index, const Number* lambda, bool,
+              Index nele, Index* iRow, Index* jCol, Number* values) override {
+    Timer t(eval_s_);
+    if (values == nullptr) {
+      for (Index k = 0; k < nele; ++k) {
+        iRow[k] = p_.hessian_rows()[k];
+        jCol[k] = p_.hessian_cols()[k];
+      }
+      return true;
+    }
+    p_.hessian_values(x, sigma, lambda, values);
+    return finite(values, nele);
+  }
+  void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number* z_L,
+                         const Number* z_U, Index m, const Number* g, const Number* lambda,
+                         Number obj, const Ipopt::IpoptData* ip_data,
+                         Ipopt::IpoptCalculatedQuantities* ip_cq) override {
+    out_.x = Eigen::Map<const Eigen::VectorXd>(x, n);
+    out_.z_lower = Eigen::Map<const Eigen::VectorXd>(z_L, n);
+    out_.z_upper = Eigen::Map<const Eigen::VectorXd>(z_U, n);
+    out_.g = Eigen::Map<const Eigen::VectorXd>(g, m);
+    out_.lambda = Eigen::Map<const Eigen::VectorXd>(lambda, m);
+    out_.summary.objective = obj;
+    if (ip_data != nullptr) out_.summary.iterations = ip_data->iter_count();
+    if (ip_cq != nullptr) {
+      out_.summary.constraint_violation = ip_cq->unscaled_curr_nlp_constraint_violation(Ipopt::NORM_MAX);
+      out_.summary.dual_infeasibility = ip_cq->unscaled_curr_dual_infeasibility(Ipopt::NORM_MAX);
+    }
+  }
+
+ private:
+  struct Timer {
+    explicit Timer(double& acc) : acc_(acc), start_(Clock::now()) {}
+    ~Timer() { acc_ += std::chrono::duration<double>(Clock::now() - start_).count(); }
+    double& acc_;
+    Clock::time_point start_;
+  };
+  static bool finite(const Number* v, Index n) {
+    for (Index i = 0; i < n; ++i)
+      if (!std::isfinite(v[i])) return false;
+    return true;
+  }
+  NlpProblem& p_;
+  NlpResult& out_;
+  double& eval_s_;
+};
+
+std::string status_name(Ipopt::ApplicationReturnStatus s) {
+  switch (s) {
+    case Ipopt::Solve_Succeeded: return "Solve_Succeeded";
+    case Ipopt::Solved_To_Acceptable_Level: return "Solved_To_Acceptable_Level";
+    case Ipopt::Infeasible_Problem_Detected: return "Infeasible_Problem_Detected";
+    case Ipopt::Search_Direction_Becomes_Too_Small: return "Search_Direction_Becomes_Too_Small";
+    case Ipopt::Diverging_Iterates: return "Diverging_Iterates";
+    case Ipopt::User_Requested_Stop: return "User_Requested_Stop";
+    case Ipopt::Feasible_Point_Found: return "Feasible_Point_Found";
+    case Ipopt::Maximum_Iterations_Exceeded: return "Maximum_Iterations_Exceeded";
+    case Ipopt::Restoration_Failed: return "Restoration_Failed";
+    case Ipopt::Error_In_Step_Computation: return "Error_In_Step_Computation";
+    case Ipopt::Maximum_CpuTime_Exceeded: return "Maximum_CpuTime_Exceeded";
+    case Ipopt::Not_Enough_Degrees_Of_Freedom: return "Not_Enough_Degrees_Of_Freedom";
+    case Ipopt::Invalid_Problem_Definition: return "Invalid_Problem_Definition";
+    case Ipopt::Invalid_Option: return "Invalid_Option";
+    case Ipopt::Invalid_Number_Detected: return "Invalid_Number_Detected";
+    default: return "IPOPT_error_" + std::to_string(static_cast<int>(s));
+  }
+}
+
+}  // namespace
+
+std::string NlpSummary::report() const {
+  std::ostringstream s;
+  s << "IPOPT: " << termination << " after " << iterations << " iterations, " << wall_s
+    << " s (" << function_eval_s << " s in function and derivative evaluation)\n"
+    << "  objective " << objective << ", constraint violation " << constraint_violation
+    << ", dual infeasibility " << dual_infeasibility;
+  return s.str();
+}
+
+NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
+  NlpResult result;
+  double eval_s = 0.0;
+  Ipopt::SmartPtr<Ipopt::TNLP> tnlp = new Adapter(problem, result, eval_s);
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  auto opt = app->Options();
+  opt->SetIntegerValue("print_level", options.print_level);
+  opt->SetStringValue("sb", "yes");  // no banner
+  opt->SetNumericValue("tol", options.tol);
+  opt->SetNumericValue("constr_viol_tol", options.constr_viol_tol);
+  opt->SetIntegerValue("max_iter", options.max_iter);
+  opt->SetNumericValue("max_cpu_time", options.max_wall_s);
+  opt->SetStringValue("hessian_approximation", options.exact_hessian ? "exact" : "limited-memory");
+  opt->SetStringValue("nlp_scaling_method", options.user_scaling ? "user-scaling" : "gradient-based");
+  opt->SetStringValue("mu_strategy", "adaptive");
+  const auto start = Clock::now();
+  if (app->Initialize() != Ipopt::Solve_Succeeded) throw SolverError("IPOPT failed to initialise");
+  const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(tnlp);
+  result.summary.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+  result.summary.function_eval_s = eval_s;
+  result.summary.termination = status_name(status);
+  result.summary.converged = status == Ipopt::Solve_Succeeded;
+  if (result.x.size() == 0) {
+    result.x.resize(problem.num_variables());
+    problem.initial_point(result.x.data());
+  }
+  return result;
+}
+
+}  // namespace statlin

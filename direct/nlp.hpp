@@ -1,0 +1,64 @@
+#pragma once
+// A sparse NLP   min f(x)  s.t.  g_l <= g(x) <= g_u,  x_l <= x <= x_u,
+// the shape every direct transcription hands to an NLP solver (IPOPT here).
+// Sparse matrices are given as (row, col) triplet structures fixed at
+// construction; the Hessian of the Lagrangian sigma f + lambda . g is the lower triangle.
+#include <Eigen/Dense>
+#include <string>
+#include <vector>
+
+namespace statlin {
+
+class NlpProblem {
+ public:
+  virtual ~NlpProblem() = default;
+  virtual int num_variables() const = 0;
+  virtual int num_constraints() const = 0;
+  virtual void bounds(double* x_l, double* x_u, double* g_l, double* g_u) const = 0;
+  virtual void initial_point(double* x) const = 0;
+  virtual double objective(const double* x) = 0;
+  virtual void objective_gradient(const double* x, double* grad) = 0;
+  virtual void constraints(const double* x, double* g) = 0;
+  virtual const std::vector<int>& jacobian_rows() const = 0;
+  virtual const std::vector<int>& jacobian_cols() const = 0;
+  virtual void jacobian_values(const double* x, double* values) = 0;
+  virtual const std::vector<int>& hessian_rows() const = 0;
+  virtual const std::vector<int>& hessian_cols() const = 0;
+  virtual void hessian_values(const double* x, double sigma, const double* lambda,
+                              double* values) = 0;
+  // Typical magnitudes (IPOPT's user scaling divides by them); empty for none.
+  virtual void typical_magnitudes(double& objective, std::vector<double>& x,
+                                  std::vector<double>& g) const = 0;
+};
+
+struct IpoptOptions {
+  double tol = 1e-8;
+  double constr_viol_tol = 1e-9;
+  int max_iter = 3000;
+  double max_wall_s = 600.0;
+  bool exact_hessian = true;  // false: L-BFGS (an option only; see issue notes)
+  bool user_scaling = true;   // false: IPOPT's own gradient-based scaling
+  int print_level = 0;
+};
+
+// Ceres-style summary of what the NLP solver did.
+struct NlpSummary {
+  bool converged = false;
+  std::string termination;  // IPOPT's status
+  int iterations = 0;
+  double wall_s = 0.0;
+  double function_eval_s = 0.0;  // time in our callbacks (the rest is IPOPT's linear algebra)
+  double objective = 0.0;
+  double constraint_violation = 0.0;  // unscaled, max norm
+  double dual_infeasibility = 0.0;    // unscaled, max norm
+  std::string report() const;
+};
+
+struct NlpResult {
+  Eigen::VectorXd x, lambda, z_lower, z_upper, g;
+  NlpSummary summary;
+};
+
+NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options);
+
+}  // namespace statlin

@@ -1,0 +1,166 @@
+#include "direct/solution_output.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+
+#include "core/errors.hpp"
+#include "io/csv.hpp"
+#include "io/outputs.hpp"
+
+namespace statlin {
+
+ControlLaw control_law_of(const DirectSolution& solution) {
+  ControlLaw law;
+  law.interpolation = Interpolation::piecewise_linear;
+  law.knots = solution.s;
+  law.values = solution.u;
+  return law;
+}
+
+SolutionChecks check_solution(std::shared_ptr<const Ocp> ocp, const DirectSolution& solution) {
+  SolutionChecks c;
+  IntegratorOptions opt;
+  opt.rtol = 1e-10;
+  opt.atol = 1e-10;
+  CvodesIntegrator integrator(ocp, opt);
+  const int N = static_cast<int>(solution.s.size()), nx = ocp->nx(), nz = ocp->nz();
+  try {
+    c.reintegrated = integrator.integrate(ocp->initial_state(), solution.tf,
+                                          control_law_of(solution), solution.s);
+  } catch (const SolverError& e) {
+    c.reintegration_error = e.what();
+    c.max_state_gap = std::numeric_limits<double>::infinity();
+    c.final_mean_gap = Eigen::VectorXd::Constant(nx, std::numeric_limits<double>::quiet_NaN());
+  }
+  for (int k = 0; k < N && c.reintegration_error.empty(); ++k)
+    for (int i = 0; i < nz; ++i) {
+      const double a = solution.z(i, k), b = c.reintegrated.z(i, k);
+      c.max_state_gap = std::max(c.max_state_gap, std::abs(a - b) / std::max(1.0, std::abs(b)));
+    }
+  if (c.reintegration_error.empty())
+    c.final_mean_gap = solution.z.col(N - 1).head(nx) - c.reintegrated.z.col(N - 1).head(nx);
+  Eigen::VectorXd F(nz);
+  Eigen::MatrixXd Fz(nz, nz), Fu(nz, ocp->nu());
+  std::vector<double> integrand(N);
+  for (int k = 0; k < N; ++k) {
+    ocp->rhs_derivatives(solution.z.col(k).data(), solution.u.col(k).data(), F.data(), Fz.data(),
+                         Fu.data());
+    const Eigen::MatrixXd A = Fz.topLeftCorner(nx, nx);
+    const Eigen::MatrixXd P = ocp->covariance(solution.z.col(k).data());
+    const double normA = Eigen::JacobiSVD<Eigen::MatrixXd>(A).singularValues()(0);
+    const double normP = P.size() ? Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(P).eigenvalues().cwiseAbs().maxCoeff() : 0.0;
+    integrand[k] = normA * normP;
+  }
+  for (int k = 0; k + 1 < N; ++k)
+    c.error_indicator += 0.5 * (integrand[k] + integrand[k + 1]) * (solution.s[k + 1] - solution.s[k]) * solution.tf;
+  return c;
+}
+
+nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& sol, const SolutionChecks& checks,
+                             const std::string& problem, const nlohmann::json& config,
+                             const std::string& config_toml) {
+  using nlohmann::json;
+  const int N = static_cast<int>(sol.s.size());
+  const double* zf = sol.z.col(N - 1).data();
+  json j;
+  j["problem"] = problem;
+  j["method"] = sol.method;
+  j["scheme"] = sol.scheme;
+  j["nodes"] = N;
+  j["converged"] = sol.summary.converged;
+  j["tf"] = sol.tf;
+  j["cost"] = {{"total", sol.cost.total},
+               {"fuel", sol.cost.fuel},
+               {"terminal_cov", sol.cost.terminal_cov},
+               {"running_cov", sol.cost.running_cov},
+               {"regularization", sol.cost.regularization}};
+  j["final_mean"] = to_json_array(ocp.mean(zf));
+  j["final_std"] = to_json_array(ocp.covariance(zf).diagonal().cwiseMax(0.0).cwiseSqrt());
+  j["iterations"] = sol.summary.iterations;
+  j["residual"] = sol.summary.constraint_violation;
+  j["wall_s"] = sol.summary.wall_s;
+  j["error_indicator"] = checks.error_indicator;
+  j["summary"] = {{"solver", "IPOPT"},
+                  {"termination", sol.summary.termination},
+                  {"iterations", sol.summary.iterations},
+                  {"wall_s", sol.summary.wall_s},
+                  {"function_eval_s", sol.summary.function_eval_s},
+                  {"objective", sol.summary.objective},
+                  {"constraint_violation", sol.summary.constraint_violation},
+                  {"dual_infeasibility", sol.summary.dual_infeasibility}};
+  j["reintegration"] = {{"max_state_gap", std::isfinite(checks.max_state_gap)
+                                               ? json(checks.max_state_gap)
+                                               : json(nullptr)},
+                        {"final_mean_gap", to_json_array(checks.final_mean_gap)},
+                        {"error", checks.reintegration_error}};
+  j["states"] = ocp.data().state_names;
+  j["controls"] = ocp.control_column_names();
+  std::vector<double> t(N);
+  for (int k = 0; k < N; ++k) t[k] = sol.s[k] * sol.tf;
+  j["t"] = t;
+  json u = json::array(), z = json::array(), lam = json::array();
+  for (int k = 0; k < N; ++k) {
+    u.push_back(to_json_array(sol.u.col(k)));
+    z.push_back(to_json_array(sol.z.col(k)));
+    lam.push_back(to_json_array(sol.costate.col(k)));
+  }
+  j["u"] = u;
+  j["z"] = z;
+  j["costate"] = lam;
+  j["costate0"] = to_json_array(sol.costate0);
+  j["costate_convention"] = "H = lambda.F - l, lambda' = -dH/dz (DESIGN.md section 1), z = (m, upper triangle of P)";
+  j["config"] = config;
+  j["config_toml"] = config_toml;
+  return j;
+}
+
+std::string solution_trajectory_csv(const Ocp& ocp, const DirectSolution& sol) {
+  Trajectory t;
+  t.tf = sol.tf;
+  t.s = sol.s;
+  t.z = sol.z;
+  t.u = sol.u;
+  return trajectory_csv(ocp, t);
+}
+
+StoredSolution read_solution(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot read solution file");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const std::exception&) {
+    throw InputError(path + ": not a JSON solution file");
+  }
+  StoredSolution s;
+  try {
+    s.problem = j.at("problem").get<std::string>();
+    s.config_toml = j.at("config_toml").get<std::string>();
+    s.tf = j.at("tf").get<double>();
+    const auto t = j.at("t").get<std::vector<double>>();
+    const auto u = j.at("u").get<std::vector<std::vector<double>>>();
+    const auto z = j.at("z").get<std::vector<std::vector<double>>>();
+    const int N = static_cast<int>(t.size());
+    if (N < 2 || static_cast<int>(u.size()) != N || static_cast<int>(z.size()) != N || !(s.tf > 0))
+      throw InputError(path + ": inconsistent solution arrays");
+    s.law.interpolation = Interpolation::piecewise_linear;
+    s.law.values.resize(static_cast<Eigen::Index>(u[0].size()), N);
+    s.guess.z.resize(static_cast<Eigen::Index>(z[0].size()), N);
+    for (int k = 0; k < N; ++k) {
+      s.law.knots.push_back(t[k] / s.tf);
+      for (std::size_t i = 0; i < u[k].size(); ++i) s.law.values(static_cast<Eigen::Index>(i), k) = u[k][i];
+      for (std::size_t i = 0; i < z[k].size(); ++i) s.guess.z(static_cast<Eigen::Index>(i), k) = z[k][i];
+    }
+    s.law.knots.front() = 0.0;
+    s.law.knots.back() = 1.0;
+    s.guess.s = s.law.knots;
+    s.guess.u = s.law.values;
+    s.guess.tf = s.tf;
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path + ": missing or malformed solution key (" + std::string(e.what()) + ")");
+  }
+  return s;
+}
+
+}  // namespace statlin

@@ -1,0 +1,42 @@
+#pragma once
+// solution.json and trajectory.csv for a solved OCP (DESIGN.md §4), and the
+// checks every solution gets: re-integration by CVODES under its own control
+// law, and the approximation-error indicator of the paper's Proposition 3.
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "direct/collocation.hpp"
+#include "integrators/control_law.hpp"
+#include "integrators/cvodes_integrator.hpp"
+#include "ocp/ocp.hpp"
+
+namespace statlin {
+
+// The solution's control law: piecewise linear through its node controls.
+ControlLaw control_law_of(const DirectSolution& solution);
+
+struct SolutionChecks {
+  double max_state_gap = 0.0;  // max over nodes and components of |z_NLP - z_CVODES| / max(1, |z|)
+  Eigen::VectorXd final_mean_gap;  // m_NLP(tf) - m_CVODES(tf)
+  double error_indicator = 0.0;    // int |A(m,u)|_2 |P|_2 dt  (phi(|u|) taken as |D_x f| on the mean)
+  Trajectory reintegrated;         // at the nodes
+  std::string reintegration_error; // non-empty when CVODES could not re-integrate
+};
+SolutionChecks check_solution(std::shared_ptr<const Ocp> ocp, const DirectSolution& solution);
+
+nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& solution,
+                             const SolutionChecks& checks, const std::string& problem,
+                             const nlohmann::json& config, const std::string& config_toml);
+
+std::string solution_trajectory_csv(const Ocp& ocp, const DirectSolution& solution);
+
+// Reads back what `solution_json` wrote: the control law, tf and the config.
+struct StoredSolution {
+  std::string problem, config_toml;
+  double tf = 0.0;
+  ControlLaw law;
+  InitialGuess guess;  // states and controls on the nodes, for --init
+};
+StoredSolution read_solution(const std::string& path);
+
+}  // namespace statlin
