@@ -62,7 +62,8 @@ class CollocationNlp final : public NlpProblem {
       for (auto [p, beta] : defects_[d].rhs) point_defects_[p].push_back({d, beta});
 
     n_ = points_ * nw_ + (free_tf_ ? 1 : 0);
-    m_ = static_cast<int>(defects_.size()) * nz_ + static_cast<int>(constrained_points_.size()) * nc_;
+    m_ = static_cast<int>(defects_.size()) * nz_ +
+         static_cast<int>(constrained_points_.size()) * nc_;
     build_jacobian_structure();
     build_hessian_structure();
 
@@ -137,7 +138,8 @@ class CollocationNlp final : public NlpProblem {
     for (int d = 0; d < static_cast<int>(defects_.size()); ++d) {
       Eigen::Map<Eigen::VectorXd> gd(g + d * nz_, nz_);
       gd.setZero();
-      for (auto [p, c] : defects_[d].linear) gd += c * Eigen::Map<const Eigen::VectorXd>(zp(x, p), nz_);
+      for (auto [p, c] : defects_[d].linear)
+        gd += c * Eigen::Map<const Eigen::VectorXd>(zp(x, p), nz_);
       for (auto [p, beta] : defects_[d].rhs) gd -= (T * beta) * F[p];
     }
     double* gc = g + num_defect_rows();
@@ -206,7 +208,8 @@ class CollocationNlp final : public NlpProblem {
     std::vector<double> rho(std::max(nc_, 1), 0.0);
     const double* lambda_c = lambda + num_defect_rows();
     std::vector<int> constraint_slot(points_, -1);
-    for (std::size_t q = 0; q < constrained_points_.size(); ++q) constraint_slot[constrained_points_[q]] = static_cast<int>(q);
+    for (std::size_t q = 0; q < constrained_points_.size(); ++q)
+      constraint_slot[constrained_points_[q]] = static_cast<int>(q);
     for (int p = 0; p < points_; ++p) {
       // The node Lagrangian tf (sigma w_p l + mu_tilde . F) + rho . c, mu_tilde = -sum beta nu_d.
       mu.setZero();
@@ -313,12 +316,14 @@ class CollocationNlp final : public NlpProblem {
       for (auto [p, c] : defects_[d].linear) {
         (void)c;
         std::vector<int> diag(nz_);
-        for (int i = 0; i < nz_; ++i) diag[i] = entry(index, jac_rows_, jac_cols_, r0 + i, p * nw_ + i);
+        for (int i = 0; i < nz_; ++i)
+          diag[i] = entry(index, jac_rows_, jac_cols_, r0 + i, p * nw_ + i);
         idx.linear.push_back(std::move(diag));
       }
       if (free_tf_) {
         idx.tf.resize(nz_);
-        for (int i = 0; i < nz_; ++i) idx.tf[i] = entry(index, jac_rows_, jac_cols_, r0 + i, n_ - 1);
+        for (int i = 0; i < nz_; ++i)
+          idx.tf[i] = entry(index, jac_rows_, jac_cols_, r0 + i, n_ - 1);
       }
     }
     const int rc = num_defect_rows();
@@ -354,7 +359,8 @@ class CollocationNlp final : public NlpProblem {
     const int last = (points_ - 1) * nw_;
     for (int c = 0; c < nz_; ++c)
       for (int r = c; r < nz_; ++r)
-        hess_terminal_index_[r + c * nz_] = entry(index, hess_rows_, hess_cols_, last + r, last + c);
+        hess_terminal_index_[r + c * nz_] =
+            entry(index, hess_rows_, hess_cols_, last + r, last + c);
     if (free_tf_) {
       hess_tf_index_.assign(points_, std::vector<int>(nw_));
       for (int p = 0; p < points_; ++p)
@@ -425,7 +431,8 @@ CostSplit cost_split(const Ocp& ocp, double tf, const Eigen::MatrixXd& z, const 
 
 DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOptions& options,
                                  const InitialGuess* guess) {
-  const int points = options.scheme == Scheme::hermite_simpson ? 2 * options.nodes - 1 : options.nodes;
+  const int points =
+      options.scheme == Scheme::hermite_simpson ? 2 * options.nodes - 1 : options.nodes;
   const InitialGuess start = guess != nullptr ? *guess : default_initial_guess(ocp, points);
   CollocationNlp nlp(ocp, options, start);
   const NlpResult r = solve_with_ipopt(nlp, options.ipopt);
@@ -470,7 +477,8 @@ DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOpt
   sol.costate0 = sol.costate.col(0);
   sol.path_constraints.resize(nc, N);
   for (int k = 0; k < N && nc > 0; ++k)
-    ocp->path_constraints(sol.z.col(k).data(), sol.u.col(k).data(), sol.path_constraints.col(k).data());
+    ocp->path_constraints(sol.z.col(k).data(), sol.u.col(k).data(),
+                          sol.path_constraints.col(k).data());
   return sol;
 }
 

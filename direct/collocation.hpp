@@ -40,9 +40,9 @@ struct CostSplit {
 struct DirectSolution {
   std::string method, scheme;
   double tf = 0.0;
-  std::vector<double> s;      // nodes (normalised)
-  Eigen::MatrixXd z, u;       // nz x N, nu x N
-  Eigen::MatrixXd costate;    // nz x N, in the convention of DESIGN.md §1
+  std::vector<double> s;    // nodes (normalised)
+  Eigen::MatrixXd z, u;     // nz x N, nu x N
+  Eigen::MatrixXd costate;  // nz x N, in the convention of DESIGN.md §1
   Eigen::VectorXd costate0;
   Eigen::MatrixXd path_constraints;  // nc x N at the solution
   CostSplit cost;

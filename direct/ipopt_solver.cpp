@@ -33,8 +33,7 @@ class Adapter final : public Ipopt::TNLP {
     style = C_STYLE;
     return true;
   }
-  bool get_bounds_info(Index, Number* x_l, Number* x_u, Index, Number* g_l,
-                       Number* g_u) override {
+  bool get_bounds_info(Index, Number* x_l, Number* x_u, Index, Number* g_l, Number* g_u) override {
     p_.bounds(x_l, x_u, g_l, g_u);
     return true;
   }
@@ -108,7 +107,8 @@ class Adapter final : public Ipopt::TNLP {
     out_.summary.objective = obj;
     if (ip_data != nullptr) out_.summary.iterations = ip_data->iter_count();
     if (ip_cq != nullptr) {
-      out_.summary.constraint_violation = ip_cq->unscaled_curr_nlp_constraint_violation(Ipopt::NORM_MAX);
+      out_.summary.constraint_violation =
+          ip_cq->unscaled_curr_nlp_constraint_violation(Ipopt::NORM_MAX);
       out_.summary.dual_infeasibility = ip_cq->unscaled_curr_dual_infeasibility(Ipopt::NORM_MAX);
     }
   }
@@ -132,22 +132,38 @@ class Adapter final : public Ipopt::TNLP {
 
 std::string status_name(Ipopt::ApplicationReturnStatus s) {
   switch (s) {
-    case Ipopt::Solve_Succeeded: return "Solve_Succeeded";
-    case Ipopt::Solved_To_Acceptable_Level: return "Solved_To_Acceptable_Level";
-    case Ipopt::Infeasible_Problem_Detected: return "Infeasible_Problem_Detected";
-    case Ipopt::Search_Direction_Becomes_Too_Small: return "Search_Direction_Becomes_Too_Small";
-    case Ipopt::Diverging_Iterates: return "Diverging_Iterates";
-    case Ipopt::User_Requested_Stop: return "User_Requested_Stop";
-    case Ipopt::Feasible_Point_Found: return "Feasible_Point_Found";
-    case Ipopt::Maximum_Iterations_Exceeded: return "Maximum_Iterations_Exceeded";
-    case Ipopt::Restoration_Failed: return "Restoration_Failed";
-    case Ipopt::Error_In_Step_Computation: return "Error_In_Step_Computation";
-    case Ipopt::Maximum_CpuTime_Exceeded: return "Maximum_CpuTime_Exceeded";
-    case Ipopt::Not_Enough_Degrees_Of_Freedom: return "Not_Enough_Degrees_Of_Freedom";
-    case Ipopt::Invalid_Problem_Definition: return "Invalid_Problem_Definition";
-    case Ipopt::Invalid_Option: return "Invalid_Option";
-    case Ipopt::Invalid_Number_Detected: return "Invalid_Number_Detected";
-    default: return "IPOPT_error_" + std::to_string(static_cast<int>(s));
+    case Ipopt::Solve_Succeeded:
+      return "Solve_Succeeded";
+    case Ipopt::Solved_To_Acceptable_Level:
+      return "Solved_To_Acceptable_Level";
+    case Ipopt::Infeasible_Problem_Detected:
+      return "Infeasible_Problem_Detected";
+    case Ipopt::Search_Direction_Becomes_Too_Small:
+      return "Search_Direction_Becomes_Too_Small";
+    case Ipopt::Diverging_Iterates:
+      return "Diverging_Iterates";
+    case Ipopt::User_Requested_Stop:
+      return "User_Requested_Stop";
+    case Ipopt::Feasible_Point_Found:
+      return "Feasible_Point_Found";
+    case Ipopt::Maximum_Iterations_Exceeded:
+      return "Maximum_Iterations_Exceeded";
+    case Ipopt::Restoration_Failed:
+      return "Restoration_Failed";
+    case Ipopt::Error_In_Step_Computation:
+      return "Error_In_Step_Computation";
+    case Ipopt::Maximum_CpuTime_Exceeded:
+      return "Maximum_CpuTime_Exceeded";
+    case Ipopt::Not_Enough_Degrees_Of_Freedom:
+      return "Not_Enough_Degrees_Of_Freedom";
+    case Ipopt::Invalid_Problem_Definition:
+      return "Invalid_Problem_Definition";
+    case Ipopt::Invalid_Option:
+      return "Invalid_Option";
+    case Ipopt::Invalid_Number_Detected:
+      return "Invalid_Number_Detected";
+    default:
+      return "IPOPT_error_" + std::to_string(static_cast<int>(s));
   }
 }
 
@@ -155,8 +171,8 @@ std::string status_name(Ipopt::ApplicationReturnStatus s) {
 
 std::string NlpSummary::report() const {
   std::ostringstream s;
-  s << "IPOPT: " << termination << " after " << iterations << " iterations, " << wall_s
-    << " s (" << function_eval_s << " s in function and derivative evaluation)\n"
+  s << "IPOPT: " << termination << " after " << iterations << " iterations, " << wall_s << " s ("
+    << function_eval_s << " s in function and derivative evaluation)\n"
     << "  objective " << objective << ", constraint violation " << constraint_violation
     << ", dual infeasibility " << dual_infeasibility;
   return s.str();
@@ -175,7 +191,8 @@ NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
   opt->SetIntegerValue("max_iter", options.max_iter);
   opt->SetNumericValue("max_cpu_time", options.max_wall_s);
   opt->SetStringValue("hessian_approximation", options.exact_hessian ? "exact" : "limited-memory");
-  opt->SetStringValue("nlp_scaling_method", options.user_scaling ? "user-scaling" : "gradient-based");
+  opt->SetStringValue("nlp_scaling_method",
+                      options.user_scaling ? "user-scaling" : "gradient-based");
   opt->SetStringValue("mu_strategy", "adaptive");
   const auto start = Clock::now();
   if (app->Initialize() != Ipopt::Solve_Succeeded) throw SolverError("IPOPT failed to initialise");

@@ -49,17 +49,21 @@ SolutionChecks check_solution(std::shared_ptr<const Ocp> ocp, const DirectSoluti
     const Eigen::MatrixXd A = Fz.topLeftCorner(nx, nx);
     const Eigen::MatrixXd P = ocp->covariance(solution.z.col(k).data());
     const double normA = Eigen::JacobiSVD<Eigen::MatrixXd>(A).singularValues()(0);
-    const double normP = P.size() ? Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(P).eigenvalues().cwiseAbs().maxCoeff() : 0.0;
+    const double normP =
+        P.size()
+            ? Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(P).eigenvalues().cwiseAbs().maxCoeff()
+            : 0.0;
     integrand[k] = normA * normP;
   }
   for (int k = 0; k + 1 < N; ++k)
-    c.error_indicator += 0.5 * (integrand[k] + integrand[k + 1]) * (solution.s[k + 1] - solution.s[k]) * solution.tf;
+    c.error_indicator +=
+        0.5 * (integrand[k] + integrand[k + 1]) * (solution.s[k + 1] - solution.s[k]) * solution.tf;
   return c;
 }
 
-nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& sol, const SolutionChecks& checks,
-                             const std::string& problem, const nlohmann::json& config,
-                             const std::string& config_toml) {
+nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& sol,
+                             const SolutionChecks& checks, const std::string& problem,
+                             const nlohmann::json& config, const std::string& config_toml) {
   using nlohmann::json;
   const int N = static_cast<int>(sol.s.size());
   const double* zf = sol.z.col(N - 1).data();
@@ -89,11 +93,11 @@ nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& sol, const So
                   {"objective", sol.summary.objective},
                   {"constraint_violation", sol.summary.constraint_violation},
                   {"dual_infeasibility", sol.summary.dual_infeasibility}};
-  j["reintegration"] = {{"max_state_gap", std::isfinite(checks.max_state_gap)
-                                               ? json(checks.max_state_gap)
-                                               : json(nullptr)},
-                        {"final_mean_gap", to_json_array(checks.final_mean_gap)},
-                        {"error", checks.reintegration_error}};
+  j["reintegration"] = {
+      {"max_state_gap",
+       std::isfinite(checks.max_state_gap) ? json(checks.max_state_gap) : json(nullptr)},
+      {"final_mean_gap", to_json_array(checks.final_mean_gap)},
+      {"error", checks.reintegration_error}};
   j["states"] = ocp.data().state_names;
   j["controls"] = ocp.control_column_names();
   std::vector<double> t(N);
@@ -109,7 +113,8 @@ nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& sol, const So
   j["z"] = z;
   j["costate"] = lam;
   j["costate0"] = to_json_array(sol.costate0);
-  j["costate_convention"] = "H = lambda.F - l, lambda' = -dH/dz (DESIGN.md section 1), z = (m, upper triangle of P)";
+  j["costate_convention"] =
+      "H = lambda.F - l, lambda' = -dH/dz (DESIGN.md section 1), z = (m, upper triangle of P)";
   j["config"] = config;
   j["config_toml"] = config_toml;
   return j;
@@ -149,8 +154,10 @@ StoredSolution read_solution(const std::string& path) {
     s.guess.z.resize(static_cast<Eigen::Index>(z[0].size()), N);
     for (int k = 0; k < N; ++k) {
       s.law.knots.push_back(t[k] / s.tf);
-      for (std::size_t i = 0; i < u[k].size(); ++i) s.law.values(static_cast<Eigen::Index>(i), k) = u[k][i];
-      for (std::size_t i = 0; i < z[k].size(); ++i) s.guess.z(static_cast<Eigen::Index>(i), k) = z[k][i];
+      for (std::size_t i = 0; i < u[k].size(); ++i)
+        s.law.values(static_cast<Eigen::Index>(i), k) = u[k][i];
+      for (std::size_t i = 0; i < z[k].size(); ++i)
+        s.guess.z(static_cast<Eigen::Index>(i), k) = z[k][i];
     }
     s.law.knots.front() = 0.0;
     s.law.knots.back() = 1.0;

@@ -18,9 +18,9 @@ ControlLaw control_law_of(const DirectSolution& solution);
 struct SolutionChecks {
   double max_state_gap = 0.0;  // max over nodes and components of |z_NLP - z_CVODES| / max(1, |z|)
   Eigen::VectorXd final_mean_gap;  // m_NLP(tf) - m_CVODES(tf)
-  double error_indicator = 0.0;    // int |A(m,u)|_2 |P|_2 dt  (phi(|u|) taken as |D_x f| on the mean)
-  Trajectory reintegrated;         // at the nodes
-  std::string reintegration_error; // non-empty when CVODES could not re-integrate
+  double error_indicator = 0.0;  // int |A(m,u)|_2 |P|_2 dt  (phi(|u|) taken as |D_x f| on the mean)
+  Trajectory reintegrated;       // at the nodes
+  std::string reintegration_error;  // non-empty when CVODES could not re-integrate
 };
 SolutionChecks check_solution(std::shared_ptr<const Ocp> ocp, const DirectSolution& solution);
 

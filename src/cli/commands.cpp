@@ -7,13 +7,13 @@
 #include <optional>
 
 #include "core/errors.hpp"
+#include "direct/collocation.hpp"
+#include "direct/solution_output.hpp"
 #include "integrators/cvodes_integrator.hpp"
 #include "io/atomic_file.hpp"
 #include "io/csv.hpp"
 #include "io/outputs.hpp"
 #include "montecarlo/monte_carlo.hpp"
-#include "direct/collocation.hpp"
-#include "direct/solution_output.hpp"
 #include "registry.hpp"
 
 namespace statlin::cli {
@@ -42,7 +42,8 @@ std::pair<ControlLaw, double> read_control_file(const std::string& path, const O
   law.values.resize(ocp.nu(), static_cast<Eigen::Index>(K));
   for (std::size_t k = 0; k < K; ++k) {
     law.knots.push_back(table.rows[k][0] / tf);
-    for (int i = 0; i < ocp.nu(); ++i) law.values(i, static_cast<Eigen::Index>(k)) = table.rows[k][i + 1];
+    for (int i = 0; i < ocp.nu(); ++i)
+      law.values(i, static_cast<Eigen::Index>(k)) = table.rows[k][i + 1];
   }
   law.knots.back() = 1.0;
   return {law, tf};
@@ -51,7 +52,8 @@ std::pair<ControlLaw, double> read_control_file(const std::string& path, const O
 }  // namespace
 
 Action add_problems_command(CLI::App& app) {
-  auto* cmd = app.add_subcommand("problems", "list the built-in problems, their configs and continuable keys");
+  auto* cmd = app.add_subcommand("problems",
+                                 "list the built-in problems, their configs and continuable keys");
   auto name = std::make_shared<std::string>();
   cmd->add_option("name", *name, "print this problem's default config (TOML)");
   return [name] {
@@ -121,8 +123,8 @@ Action add_simulate_command(CLI::App& app) {
       mc_json_text = j.dump(2) + "\n";
       mc_errors_text = mc_errors_csv(ocp, mc, errors);
       std::cout << "state     SL std        MC std (95% CI)\n";
-      const Eigen::VectorXd sl_std = ocp.covariance(sl.z.col(sl.z.cols() - 1).data())
-                                         .diagonal().cwiseMax(0.0).cwiseSqrt();
+      const Eigen::VectorXd sl_std =
+          ocp.covariance(sl.z.col(sl.z.cols() - 1).data()).diagonal().cwiseMax(0.0).cwiseSqrt();
       for (int i = 0; i < ocp.nx(); ++i)
         std::printf("%-8s %12.5g  %12.5g +- %.2g\n", ocp.data().state_names[i].c_str(), sl_std(i),
                     mc.final_std(i), mc.final_std_ci(i));
@@ -158,7 +160,8 @@ Action add_solve_command(CLI::App& app) {
   cmd->add_option("--max-iter", a->max_iter, "NLP iteration limit");
   cmd->add_option("--max-wall", a->max_wall, "NLP time limit in seconds");
   cmd->add_option("--tol", a->tol, "NLP tolerance");
-  cmd->add_flag("--lbfgs", a->lbfgs, "L-BFGS Hessian approximation instead of the exact AD Hessian");
+  cmd->add_flag("--lbfgs", a->lbfgs,
+                "L-BFGS Hessian approximation instead of the exact AD Hessian");
   cmd->add_flag("--no-scaling", a->no_scaling, "IPOPT's gradient-based scaling instead of ours");
   cmd->add_option("--print-level", a->print_level, "IPOPT print level (0-12)");
   cmd->add_option("--set", a->overrides, "override a config key: key=value");
@@ -201,11 +204,14 @@ Action add_solve_command(CLI::App& app) {
     ensure_directory(a->out);
     const std::filesystem::path dir(a->out);
     write_file_atomically((dir / "solution.json").string(), j.dump(2) + "\n");
-    write_file_atomically((dir / "trajectory.csv").string(), solution_trajectory_csv(*problem.ocp, sol));
+    write_file_atomically((dir / "trajectory.csv").string(),
+                          solution_trajectory_csv(*problem.ocp, sol));
     std::cout << sol.summary.report() << "\n";
-    std::printf("tf %.6g s, cost %.10g (fuel %.6g, terminal cov %.6g, running cov %.6g, regularization %.6g)\n",
-                sol.tf, sol.cost.total, sol.cost.fuel, sol.cost.terminal_cov, sol.cost.running_cov,
-                sol.cost.regularization);
+    std::printf(
+        "tf %.6g s, cost %.10g (fuel %.6g, terminal cov %.6g, running cov %.6g, regularization "
+        "%.6g)\n",
+        sol.tf, sol.cost.total, sol.cost.fuel, sol.cost.terminal_cov, sol.cost.running_cov,
+        sol.cost.regularization);
     if (!sol.summary.converged) {
       std::cerr << "statlin: the NLP did not converge (" << sol.summary.termination
                 << "); diagnostics in " << (dir / "solution.json").string() << "\n";
@@ -251,8 +257,8 @@ Action add_mc_command(CLI::App& app) {
     iopt.rtol = 1e-10;
     iopt.atol = 1e-10;
     CvodesIntegrator integrator(problem.ocp, iopt);
-    const Trajectory sl = integrator.integrate(ocp.initial_state(), stored.tf, stored.law,
-                                               uniform_grid(a->outputs));
+    const Trajectory sl =
+        integrator.integrate(ocp.initial_state(), stored.tf, stored.law, uniform_grid(a->outputs));
     const MomentErrors errors = compare_moments(ocp, mc, sl);
     nlohmann::json j = mc_json(ocp, mc, errors, sl);
     j["solution"] = a->solution;

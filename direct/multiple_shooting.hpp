@@ -1,0 +1,101 @@
+#pragma once
+// Direct multiple shooting of a generic OCP: K intervals uniform in s = t/tf,
+// a constant control u_k on each, and the states z_k at the interval starts as
+// unknowns, x = [z_0, u_0, z_1, u_1, ..., z_{K-1}, u_{K-1}, z_K, tf (if free)].
+// Continuity z_{k+1} - Phi_k(z_k, u_k, tf) = 0 couples the intervals, where
+// Phi_k is the CVODES flow over interval k; its Jacobian blocks are CVODES
+// forward sensitivities. Exact Hessians would need second-order sensitivities,
+// so IPOPT runs with L-BFGS.
+//
+// The same discretisation (piecewise-constant controls, exact flow, Simpson
+// running cost per interval) is also solved by single shooting with NLopt's
+// SLSQP, a dense back end for small NLPs: with the controls and tf as the only
+// unknowns the two solve one and the same finite-dimensional problem.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "direct/collocation.hpp"
+#include "direct/nlp.hpp"
+#include "integrators/cvodes_integrator.hpp"
+#include "ocp/ocp.hpp"
+
+namespace statlin {
+
+struct MultipleShootingOptions {
+  int intervals = 20;
+  IpoptOptions ipopt;  // exact_hessian is ignored: always L-BFGS
+  // Tight, so that the NLP's derivatives (sensitivities) are those of the NLP's
+  // functions to far below IPOPT's tolerances.
+  double rtol = 1e-10;
+};
+
+// Costates come from the continuity multipliers, in the convention of
+// DESIGN.md §1 (H = lambda.F - l): nu_k estimates lambda(t_{k+1}).
+DirectSolution solve_multiple_shooting(std::shared_ptr<const Ocp> ocp,
+                                       const MultipleShootingOptions& options,
+                                       const InitialGuess* guess = nullptr);
+
+// Single shooting with NLopt SLSQP on the same discretisation: unknowns the K
+// constant controls and tf. `tol` is SLSQP's relative tolerance on x and f.
+// NLopt yields no multipliers, so the costate is left NaN.
+DirectSolution solve_single_shooting_nlopt(std::shared_ptr<const Ocp> ocp, int intervals,
+                                           double tol = 1e-10, int max_eval = 2000,
+                                           const InitialGuess* guess = nullptr);
+
+// The multiple-shooting NLP itself (exposed for derivative tests).
+class MultipleShootingNlp final : public NlpProblem {
+ public:
+  MultipleShootingNlp(std::shared_ptr<const Ocp> ocp, const MultipleShootingOptions& options,
+                      const InitialGuess& guess);
+
+  int num_variables() const override { return n_; }
+  int num_constraints() const override { return m_; }
+  void bounds(double* x_l, double* x_u, double* g_l, double* g_u) const override;
+  void initial_point(double* x) const override;
+  double objective(const double* x) override;
+  void objective_gradient(const double* x, double* grad) override;
+  void constraints(const double* x, double* g) override;
+  const std::vector<int>& jacobian_rows() const override { return jac_rows_; }
+  const std::vector<int>& jacobian_cols() const override { return jac_cols_; }
+  void jacobian_values(const double* x, double* values) override;
+  const std::vector<int>& hessian_rows() const override { return empty_; }
+  const std::vector<int>& hessian_cols() const override { return empty_; }
+  void hessian_values(const double*, double, const double*, double*) override {}
+  void typical_magnitudes(double& objective, std::vector<double>& x,
+                          std::vector<double>& g) const override;
+
+  int intervals() const { return K_; }
+  int num_continuity_rows() const { return K_ * nz_; }
+  int z_index(int k) const { return k * nw_; }        // k = 0..K
+  int u_index(int k) const { return k * nw_ + nz_; }  // k = 0..K-1
+  int tf_index() const { return free_tf_ ? n_ - 1 : -1; }
+  double tf(const double* x) const { return free_tf_ ? x[n_ - 1] : tf_fixed_; }
+  // The Jacobian as a dense m x n matrix (for tests and the costate estimate).
+  Eigen::MatrixXd dense_jacobian(const double* x);
+  // The state at the middle of interval k (Simpson's middle point), at x.
+  Eigen::VectorXd midpoint_state(const double* x, int k);
+
+ private:
+  void integrate(const double* x);
+  // Visits the Jacobian's entries in storage order; x = nullptr: structure only.
+  template <class Emit>
+  void jacobian_entries(const double* x, Emit&& emit);
+
+  std::shared_ptr<const Ocp> ocp_;
+  MultipleShootingOptions opt_;
+  int nz_ = 0, nu_ = 0, nc_ = 0, nw_ = 0, K_ = 0, n_ = 0, m_ = 0;
+  bool free_tf_ = true;
+  double tf_fixed_ = 1.0, ds_ = 1.0;
+  Eigen::VectorXd x0_, typ_;
+  std::vector<int> jac_rows_, jac_cols_, empty_;
+  std::unique_ptr<CvodesIntegrator> integrator_;
+  // The integration at `cached_x_`: per interval, z and its sensitivities
+  // (columns: z_k, u_k, then tf_k = tf ds) at the middle and the end.
+  Eigen::VectorXd cached_x_;
+  bool cache_valid_ = false, cache_failed_ = false;
+  std::vector<Eigen::VectorXd> z_mid_, z_end_;
+  std::vector<Eigen::MatrixXd> S_mid_, S_end_;
+};
+
+}  // namespace statlin

@@ -1,0 +1,123 @@
+// Direct collocation: checked against closed-form solutions (double
+// integrator), against CVODES re-integration (discretisation error at the
+// scheme's order), and on the paper's open-loop descent at a coarse grid.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "direct/collocation.hpp"
+#include "direct/solution_output.hpp"
+#include "double_integrator.hpp"
+#include "registry.hpp"
+
+namespace statlin {
+namespace {
+
+DirectSolution solve(const ProblemInstance& p, int nodes, Scheme scheme) {
+  DirectOptions o;
+  o.nodes = nodes;
+  o.scheme = scheme;
+  return solve_collocation(p.ocp, o);
+}
+
+// Max over nodes of |lambda - lambda_analytic|.
+double costate_error(const DirectSolution& sol, const DoubleIntegrator::Solution& exact) {
+  double e = 0.0;
+  for (std::size_t k = 0; k < sol.s.size(); ++k)
+    e = std::max(e, (sol.costate.col(k) - exact.costate(sol.s[k] * sol.tf)).cwiseAbs().maxCoeff());
+  return e;
+}
+
+TEST(DirectCollocation, TrapezoidalCostateConvergesAtSecondOrderOnTheDoubleIntegrator) {
+  const auto p = load_problem("double_integrator", {});
+  const DoubleIntegrator model(p.config);
+  const auto exact = model.analytic_solution(1.0);
+  std::vector<double> errors;
+  for (int nodes : {11, 21, 41}) {
+    const DirectSolution sol = solve(p, nodes, Scheme::trapezoidal);
+    ASSERT_TRUE(sol.summary.converged) << sol.summary.report();
+    errors.push_back(costate_error(sol, exact));
+  }
+  // Halving h divides the error by ~4 (observed rates ~2.0).
+  for (std::size_t i = 1; i < errors.size(); ++i) {
+    const double rate = std::log2(errors[i - 1] / errors[i]);
+    RecordProperty("costate_rate_" + std::to_string(i), std::to_string(rate));
+    EXPECT_GT(rate, 1.8) << "costate errors " << errors[i - 1] << " -> " << errors[i];
+  }
+  EXPECT_LT(errors.back(), 3e-3 * 12.0);  // 0.3% of max|lambda| = 12 at N = 41
+  // lambda(0) carries the sign and scale of DESIGN.md §1: (12, 6) for x(0)=(0,0) -> (1,0), tf=1.
+  const DirectSolution fine = solve(p, 81, Scheme::trapezoidal);
+  EXPECT_NEAR(fine.costate0(0), 12.0, 0.05);
+  EXPECT_NEAR(fine.costate0(1), 6.0, 0.05);
+}
+
+TEST(DirectCollocation, HermiteSimpsonIsExactForTheCubicDoubleIntegratorSolution) {
+  const auto p = load_problem("double_integrator", {});
+  const DoubleIntegrator model(p.config);
+  const auto exact = model.analytic_solution(1.0);
+  const DirectSolution sol = solve(p, 11, Scheme::hermite_simpson);
+  ASSERT_TRUE(sol.summary.converged);
+  for (std::size_t k = 0; k < sol.s.size(); ++k) {
+    const double t = sol.s[k];
+    EXPECT_NEAR(sol.u(0, k), exact.control(t), 1e-7);
+    EXPECT_LT((sol.z.col(k) - exact.state(t)).cwiseAbs().maxCoeff(), 1e-8);
+  }
+  EXPECT_NEAR(sol.cost.total, 6.0, 1e-8);  // int u^2/2 = 6 / tf^3
+}
+
+TEST(DirectCollocation, FreeFinalTimeMatchesTheClosedForm) {
+  const auto p = load_problem("double_integrator", {"tf_free=true", "time_weight=1.0", "tf=1.5"});
+  const DirectSolution sol = solve(p, 21, Scheme::hermite_simpson);
+  ASSERT_TRUE(sol.summary.converged);
+  EXPECT_NEAR(sol.tf, std::pow(18.0, 0.25), 1e-6);
+  // Free tf: H(tf) = lambda.F - l = 0 along the extremal (autonomous), here at t = 0.
+  const DoubleIntegrator model(p.config);
+  const double u0 = sol.u(0, 0);
+  const double H0 = sol.costate(1, 0) * u0 - (1.0 + 0.5 * u0 * u0);
+  EXPECT_NEAR(H0, 0.0, 1e-3);
+}
+
+// The gap between the NLP states and CVODES under the NLP's own control is the
+// discretisation error: O(h^2) for trapezoidal collocation.
+TEST(DirectCollocation, ReintegrationGapFallsAtTheSchemeOrder) {
+  const auto p = load_problem("linear_oscillator", {});
+  std::vector<double> gaps;
+  for (int nodes : {11, 21, 41}) {
+    const DirectSolution sol = solve(p, nodes, Scheme::trapezoidal);
+    ASSERT_TRUE(sol.summary.converged);
+    gaps.push_back(check_solution(p.ocp, sol).max_state_gap);
+  }
+  for (std::size_t i = 1; i < gaps.size(); ++i) {
+    const double rate = std::log2(gaps[i - 1] / gaps[i]);
+    EXPECT_GT(rate, 1.7) << gaps[i - 1] << " -> " << gaps[i];
+  }
+}
+
+TEST(DirectCollocation, OpenLoopPoweredDescentAtACoarseGrid) {
+  const auto p = load_problem("powered_descent_open_loop", {});
+  const auto& params = p.config;
+  const double umin = params.number("umin"), umax = params.number("umax");
+  const DirectSolution coarse = solve(p, 30, Scheme::trapezoidal);
+  ASSERT_TRUE(coarse.summary.converged) << coarse.summary.report();
+  const Eigen::VectorXd zf = coarse.z.col(coarse.z.cols() - 1);
+  for (int i = 0; i < 4; ++i) EXPECT_LE(std::abs(zf(i)), 1e-6) << "target component " << i;
+  for (int k = 0; k < coarse.u.cols(); ++k) {
+    const double n2 = coarse.u.col(k).squaredNorm();
+    EXPECT_GE(n2, umin * umin - 1e-8);
+    EXPECT_LE(n2, umax * umax + 1e-8);
+  }
+  // The minimum-time landing at full thrust (the printed weights make the
+  // covariance terms dominate, and only a shorter flight reduces them).
+  EXPECT_NEAR(coarse.tf, 25.9, 0.1);
+  const DirectSolution fine = solve(p, 60, Scheme::trapezoidal);
+  ASSERT_TRUE(fine.summary.converged);
+  EXPECT_LT(std::abs(fine.cost.total - coarse.cost.total) / std::abs(fine.cost.total), 5e-3);
+  // The cost split adds up and the fuel term is -mu(tf).
+  const auto& c = fine.cost;
+  EXPECT_NEAR(c.total, c.fuel + c.terminal_cov + c.running_cov + c.regularization,
+              1e-9 * std::abs(c.total));
+  EXPECT_NEAR(c.fuel, -fine.z(4, fine.z.cols() - 1), 1e-9 * std::abs(c.fuel));
+}
+
+}  // namespace
+}  // namespace statlin
