@@ -27,8 +27,11 @@ Parameters read_parameters(const Config& config, ProblemData& data) {
   data.state_names = {"y", "z", "vy", "vz", "mu"};
   const Eigen::VectorXd r0 = vector_from_config(config, "r0", 2);
   const Eigen::VectorXd v0 = vector_from_config(config, "v0", 2);
+  // Read before the comma initializer: an exception thrown inside it aborts in
+  // Eigen's CommaInitializer destructor ("Too few coefficients").
+  const double mu0 = positive_from_config(config, "mu0");
   data.m0.resize(nx);
-  data.m0 << r0(0), r0(1), v0(0), v0(1), positive_from_config(config, "mu0");
+  data.m0 << r0(0), r0(1), v0(0), v0(1), mu0;
   data.P0 = covariance_from_config(config, "P0", nx);
   const double q_scale = positive_from_config(config, "Q_scale", true);
   data.Q = diagonal_weight_from_config(config, "Q", nx, q_scale);

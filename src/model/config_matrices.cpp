@@ -20,8 +20,7 @@ Eigen::MatrixXd covariance_from_config(const Config& config, const std::string& 
                      " entries (diagonal) or " + std::to_string(n * n) +
                      " (row-major matrix), got " + std::to_string(v.size()));
   }
-  for (int i = 0; i < n; ++i)
-    if (!std::isfinite(P(i, i))) throw InputError("config key '" + key + "' is not finite");
+  if (!P.allFinite()) throw InputError("config key '" + key + "' is not finite");
   const double scale = std::max(1.0, P.cwiseAbs().maxCoeff());
   if ((P - P.transpose()).cwiseAbs().maxCoeff() > 1e-12 * scale)
     throw InputError("config key '" + key + "' must be a symmetric matrix");
