@@ -77,7 +77,7 @@ Action add_simulate_command(CLI::App& app) {
   struct Args {
     std::string config, control, out;
     long samples = 0;
-    std::uint64_t seed = 1;
+    long long seed = 1;
     int threads = 1, steps = 10000, outputs = 201;
     std::vector<std::string> overrides;
   };
@@ -96,6 +96,7 @@ Action add_simulate_command(CLI::App& app) {
   return [a] {
     // Everything is validated before the output directory is touched.
     if (a->samples < 0) throw InputError("--samples must not be negative");
+    if (a->seed < 0) throw InputError("--seed must not be negative");
     if (a->samples == 1) throw InputError("--samples must be at least 2");
     if (a->threads < 1) throw InputError("--threads must be at least 1");
     if (a->outputs < 2) throw InputError("--outputs must be at least 2");
@@ -112,7 +113,7 @@ Action add_simulate_command(CLI::App& app) {
     if (a->samples > 0) {
       MonteCarloOptions options;
       options.samples = a->samples;
-      options.seed = a->seed;
+      options.seed = static_cast<std::uint64_t>(a->seed);
       options.threads = a->threads;
       options.steps = a->steps;
       options.outputs = a->outputs;
@@ -225,7 +226,7 @@ Action add_mc_command(CLI::App& app) {
   struct Args {
     std::string solution, out;
     long samples = 1000;
-    std::uint64_t seed = 1;
+    long long seed = 1;
     int threads = 1, steps = 10000, outputs = 201;
   };
   auto a = std::make_shared<Args>();
@@ -239,6 +240,7 @@ Action add_mc_command(CLI::App& app) {
   cmd->add_option("--out", a->out, "output directory")->required();
   return [a] {
     if (a->samples < 2) throw InputError("--samples must be at least 2");
+    if (a->seed < 0) throw InputError("--seed must not be negative");
     if (a->threads < 1) throw InputError("--threads must be at least 1");
     if (a->outputs < 2 || a->steps < 1 || a->steps % (a->outputs - 1) != 0)
       throw InputError("--steps must be a positive multiple of --outputs minus 1");
@@ -248,7 +250,7 @@ Action add_mc_command(CLI::App& app) {
     if (stored.law.nu() != ocp.nu()) throw InputError(a->solution + ": control dimension differs");
     MonteCarloOptions options;
     options.samples = a->samples;
-    options.seed = a->seed;
+    options.seed = static_cast<std::uint64_t>(a->seed);
     options.threads = a->threads;
     options.steps = a->steps;
     options.outputs = a->outputs;
