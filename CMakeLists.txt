@@ -80,10 +80,12 @@ target_link_libraries(statlin_problems PUBLIC statlin_core PRIVATE statlin_warni
 add_library(statlin_direct
   direct/ipopt_solver.cpp
   direct/collocation.cpp
+  direct/multiple_shooting.cpp
   direct/solution_output.cpp
 )
 target_include_directories(statlin_direct PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(statlin_direct PUBLIC statlin_core PkgConfig::IPOPT PRIVATE statlin_warnings)
+target_link_libraries(statlin_direct PUBLIC statlin_core PkgConfig::IPOPT
+  PRIVATE NLopt::nlopt statlin_warnings)
 
 # ---- command line ----------------------------------------------------------------
 add_executable(statlin src/cli/main.cpp src/cli/commands.cpp)

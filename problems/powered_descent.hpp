@@ -41,13 +41,16 @@ void dynamics(const Parameters& p, const T* x, const T& uy, const T& uz, const T
 }
 
 // G = sigma_scale * sigma / mu: one Brownian column (the paper's §4.1), or one per state.
+// Zeroed row by row: for doubles GCC turns one 25-entry fill into `rep stos`,
+// whose start-up cost dominated the Monte Carlo step (bench_monte_carlo).
 template <class T>
 void dispersion(const Parameters& p, const T* x, T* g) {
-  for (int i = 0; i < nx * nw_max; ++i) g[i] = T(0.0);
   const T inv_mu = 1.0 / x[4];
+  const bool column = p.dispersion == Dispersion::column;
   for (int i = 0; i < nx; ++i) {
-    const T gi = (p.sigma_scale * p.sigma[i]) * inv_mu;
-    g[i * nw_max + (p.dispersion == Dispersion::column ? 0 : i)] = gi;
+    T* const row = g + i * nw_max;
+    for (int w = 0; w < nw_max; ++w) row[w] = T(0.0);
+    row[column ? 0 : i] = (p.sigma_scale * p.sigma[i]) * inv_mu;
   }
 }
 

@@ -3,6 +3,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <mutex>
 #include <thread>
 
@@ -15,15 +16,28 @@ namespace {
 
 constexpr double z95 = 1.959963984540054;  // two-sided 95% normal quantile
 
-// Welford accumulators of mean and covariance at every snapshot.
+// Welford accumulators of mean and covariance at every snapshot, in one
+// contiguous buffer that the block owns (allocated by the thread that
+// simulates it): snapshot k holds its mean (nx values), then its comoment
+// sum (x - mean)(x - mean)^T (nx x nx, column-major).
 struct MomentAccumulator {
+  int nx = 0;
   long count = 0;
-  Eigen::MatrixXd mean;               // nx x M
-  std::vector<Eigen::MatrixXd> comoment;  // M entries, sum of (x - mean)(x - mean)^T
+  std::vector<double> data;
 
-  MomentAccumulator(int nx, int M) : mean(Eigen::MatrixXd::Zero(nx, M)), comoment(M, Eigen::MatrixXd::Zero(nx, nx)) {}
+  MomentAccumulator(int n, int M) : nx(n), data(static_cast<std::size_t>(M) * (n + n * n), 0.0) {}
 
-  // Chan et al.'s pairwise merge; associative up to rounding, and always applied in block order.
+  int snapshots() const { return static_cast<int>(data.size() / (nx + nx * nx)); }
+  double* mean(int k) { return data.data() + static_cast<std::size_t>(k) * (nx + nx * nx); }
+  const double* mean(int k) const {
+    return data.data() + static_cast<std::size_t>(k) * (nx + nx * nx);
+  }
+  double* comoment(int k) { return mean(k) + nx; }
+  const double* comoment(int k) const { return mean(k) + nx; }
+
+  // Chan et al.'s pairwise merge; associative up to rounding, and always
+  // applied in block order. The operations (and their order) are those of
+  //   delta = m_b - m_a;  m_a += delta (n_b / n);  C_a += C_b + (delta delta^T) (n_a n_b / n).
   void merge(const MomentAccumulator& b) {
     if (b.count == 0) return;
     if (count == 0) {
@@ -32,14 +46,87 @@ struct MomentAccumulator {
     }
     const double na = static_cast<double>(count), nb = static_cast<double>(b.count);
     const double n = na + nb;
-    for (int k = 0; k < mean.cols(); ++k) {
-      const Eigen::VectorXd delta = b.mean.col(k) - mean.col(k);
-      mean.col(k) += delta * (nb / n);
-      comoment[k] += b.comoment[k] + delta * delta.transpose() * (na * nb / n);
+    const double wm = nb / n, wc = na * nb / n;
+    std::vector<double> delta(nx);
+    for (int k = 0, K = snapshots(); k < K; ++k) {
+      double* const ma = mean(k);
+      const double* const mb = b.mean(k);
+      for (int i = 0; i < nx; ++i) delta[i] = mb[i] - ma[i];
+      for (int i = 0; i < nx; ++i) ma[i] += delta[i] * wm;
+      double* const Ca = comoment(k);
+      const double* const Cb = b.comoment(k);
+      for (int j = 0; j < nx; ++j)
+        for (int i = 0; i < nx; ++i) Ca[i + j * nx] += Cb[i + j * nx] + (delta[i] * delta[j]) * wc;
     }
     count += b.count;
   }
 };
+
+// What simulating one sample needs, passed by value so that the compiler keeps
+// it in registers across the opaque (virtual) model calls of the hot loop.
+struct SamplePlan {
+  int nx, nu, nw, nw_max;
+  int outputs, stride;  // snapshots, steps between two snapshots
+  double dt, sqrt_dt;
+  const double* u_steps;  // nu x steps, column-major
+};
+
+// Per-thread scratch, allocated once.
+struct SampleScratch {
+  std::vector<double> b, delta, G, dW;
+  explicit SampleScratch(const SamplePlan& p)
+      : b(p.nx),
+        delta(p.nx),
+        G(static_cast<std::size_t>(p.nx) * p.nw_max),
+        dW(static_cast<std::size_t>(p.stride) * p.nw) {}
+};
+
+// Euler–Maruyama from x (the initial state, overwritten by the state at tf)
+// with the sample's stream, and Welford updates of `acc` (whose count already
+// includes this sample) at every snapshot. These are exactly the
+// floating-point operations of the straightforward Eigen version, in the same
+// order, so the results are bitwise those of earlier statlin versions; what
+// changed is no temporaries, no integer division per step, and each
+// interval's Brownian increments drawn in one go (the same numbers in the same
+// order from the same stream).
+void simulate_sample(const Ocp& ocp, const SamplePlan p, SampleStream& rng, double* x,
+                     MomentAccumulator& acc, SampleScratch& scratch) {
+  const int nx = p.nx, nu = p.nu, nw = p.nw, nw_max = p.nw_max;
+  const double dt = p.dt;
+  double* const b = scratch.b.data();
+  double* const delta = scratch.delta.data();
+  double* const G = scratch.G.data();
+  double* const dW = scratch.dW.data();
+  const double inv_count = 1.0 / static_cast<double>(acc.count);
+  // mean += delta / n; comoment += delta (x - new mean)^T.
+  auto snapshot = [&](int k) {
+    double* const mean = acc.mean(k);
+    double* const C = acc.comoment(k);  // column-major
+    for (int r = 0; r < nx; ++r) delta[r] = x[r] - mean[r];
+    for (int r = 0; r < nx; ++r) mean[r] += delta[r] * inv_count;
+    for (int c = 0; c < nx; ++c) {
+      const double after = x[c] - mean[c];
+      for (int r = 0; r < nx; ++r) C[r + c * nx] += after * delta[r];
+    }
+  };
+  snapshot(0);
+  const double* u = p.u_steps;
+  for (int k = 1; k < p.outputs; ++k) {
+    const int draws = p.stride * nw;
+    for (int j = 0; j < draws; ++j) dW[j] = p.sqrt_dt * rng.normal();
+    const double* dw = dW;
+    for (int step = 0; step < p.stride; ++step, u += nu, dw += nw) {
+      ocp.sde_drift(x, u, b);
+      ocp.dispersion(x, u, G);
+      for (int r = 0; r < nx; ++r) {
+        double noise = 0.0;
+        for (int w = 0; w < nw; ++w) noise += G[r * nw_max + w] * dw[w];
+        x[r] += b[r] * dt + noise;
+      }
+    }
+    snapshot(k);
+  }
+}
 
 }  // namespace
 
@@ -53,10 +140,9 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
   law.validate();
   const auto start = std::chrono::steady_clock::now();
 
-  const int nx = ocp.nx(), nu = ocp.nu(), nw = ocp.nw(), nw_max = ocp.nw_max();
+  const int nx = ocp.nx(), nu = ocp.nu();
   const int steps = options.steps, M = options.outputs;
-  const int stride = steps / (M - 1);
-  const double dt = tf / steps, sqrt_dt = std::sqrt(dt);
+  const double dt = tf / steps;
 
   // The control law at every step, shared by all samples.
   Eigen::MatrixXd u_steps(nu, steps);
@@ -74,42 +160,27 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
   const long N = options.samples;
   const long block_size = std::max<long>(16, (N + 255) / 256);
   const long blocks = (N + block_size - 1) / block_size;
-  std::vector<MomentAccumulator> block_moments(blocks, MomentAccumulator(nx, M));
+  std::vector<std::unique_ptr<MomentAccumulator>> block_moments(blocks);
   Eigen::MatrixXd finals(nx, N);
   std::atomic<long> next_block{0};
   std::mutex error_mutex;
   std::string error;
 
+  const SamplePlan plan{
+      nx, nu, ocp.nw(), ocp.nw_max(), M, steps / (M - 1), dt, std::sqrt(dt), u_steps.data()};
   auto worker = [&] {
-    Eigen::VectorXd x(nx), b(nx), xi0(nx), delta(nx);
-    std::vector<double> G(static_cast<std::size_t>(nx) * nw_max), dW(std::max(1, nw));
+    SampleScratch scratch(plan);
+    Eigen::VectorXd x(nx), xi0(nx);
     for (long blk; (blk = next_block.fetch_add(1)) < blocks;) {
-      MomentAccumulator& acc = block_moments[blk];
+      block_moments[blk] = std::make_unique<MomentAccumulator>(nx, M);
+      MomentAccumulator& acc = *block_moments[blk];
       const long first = blk * block_size, last = std::min(N, first + block_size);
       for (long i = first; i < last; ++i) {
         SampleStream rng(options.seed, static_cast<std::uint64_t>(i));
         for (int j = 0; j < nx; ++j) xi0(j) = rng.normal();
         x = m0 + L * xi0;
         ++acc.count;
-        const double inv_count = 1.0 / static_cast<double>(acc.count);
-        auto snapshot = [&](int k) {
-          delta = x - acc.mean.col(k);
-          acc.mean.col(k) += delta * inv_count;
-          acc.comoment[k].noalias() += delta * (x - acc.mean.col(k)).transpose();
-        };
-        snapshot(0);
-        for (int k = 0; k < steps; ++k) {
-          const double* u = u_steps.col(k).data();
-          ocp.sde_drift(x.data(), u, b.data());
-          ocp.dispersion(x.data(), u, G.data());
-          for (int w = 0; w < nw; ++w) dW[w] = sqrt_dt * rng.normal();
-          for (int r = 0; r < nx; ++r) {
-            double noise = 0.0;
-            for (int w = 0; w < nw; ++w) noise += G[r * nw_max + w] * dW[w];
-            x(r) += b(r) * dt + noise;
-          }
-          if ((k + 1) % stride == 0) snapshot((k + 1) / stride);
-        }
+        simulate_sample(ocp, plan, rng, x.data(), acc, scratch);
         if (!x.allFinite()) {
           std::lock_guard<std::mutex> lock(error_mutex);
           if (error.empty())
@@ -127,7 +198,7 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
   if (!error.empty()) throw SolverError(error);
 
   MomentAccumulator total(nx, M);
-  for (const auto& b : block_moments) total.merge(b);
+  for (const auto& b : block_moments) total.merge(*b);
 
   MonteCarloResult r;
   r.options = options;
@@ -135,9 +206,13 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
   r.dt = dt;
   r.t.resize(M);
   for (int k = 0; k < M; ++k) r.t[k] = tf * k / (M - 1);
-  r.mean = total.mean;
+  r.mean.resize(nx, M);
   r.cov.resize(M);
-  for (int k = 0; k < M; ++k) r.cov[k] = total.comoment[k] / static_cast<double>(N - 1);
+  for (int k = 0; k < M; ++k) {
+    r.mean.col(k) = Eigen::Map<const Eigen::VectorXd>(total.mean(k), nx);
+    r.cov[k] =
+        Eigen::Map<const Eigen::MatrixXd>(total.comoment(k), nx, nx) / static_cast<double>(N - 1);
+  }
 
   // Final-time statistics with their confidence half-widths, two passes in sample order.
   const double n = static_cast<double>(N);

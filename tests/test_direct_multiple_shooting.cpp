@@ -1,0 +1,156 @@
+// Direct multiple shooting (IPOPT, CVODES sensitivities) and single shooting
+// (NLopt SLSQP) on one discretisation: piecewise-constant controls, exact flow.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <iostream>
+
+#include "core/derivative_check.hpp"
+#include "direct/collocation.hpp"
+#include "direct/multiple_shooting.hpp"
+#include "double_integrator.hpp"
+#include "registry.hpp"
+
+namespace statlin {
+namespace {
+
+DirectSolution shoot(const ProblemInstance& p, int K) {
+  MultipleShootingOptions o;
+  o.intervals = K;
+  return solve_multiple_shooting(p.ocp, o);
+}
+
+void print(const char* what, const DirectSolution& s) {
+  std::cout << what << ": tf " << s.tf << " s, cost " << s.cost.total << ", "
+            << s.summary.iterations << " iterations, " << s.summary.wall_s << " s ("
+            << s.summary.termination << ")\n";
+}
+
+// With x'' = u from (0,0) to (1,0) in tf = 1, the best constant u_k on K
+// intervals of length h minimises sum h u_k^2/2 under sum h u_k = 0 and
+// sum h u_k (1 - t_k') = 1 (t_k' the midpoints): u_k = b (t_k' - 1/2) with
+// b = -12/(1 - h^2), cost 6/(1 - h^2), and costate lambda1 = -b,
+// lambda2 = b (t - 1/2): an O(h^2) approach to the analytic 6 and
+// (12, 6 - 12 t), the exact values of the discrete problem.
+TEST(MultipleShooting, DoubleIntegratorCostAndCostateConvergeAtSecondOrder) {
+  const auto p = load_problem("double_integrator", {});
+  const DoubleIntegrator model(p.config);
+  const auto exact = model.analytic_solution(1.0);
+  std::vector<double> cost_error, costate_error;
+  for (int K : {10, 20}) {
+    const DirectSolution sol = shoot(p, K);
+    ASSERT_TRUE(sol.summary.converged) << sol.summary.report();
+    const double h = 1.0 / K;
+    EXPECT_NEAR(sol.cost.total, 6.0 / (1 - h * h), 1e-6);
+    cost_error.push_back(sol.cost.total - 6.0);
+    double e = 0.0;
+    for (int k = 0; k <= K; ++k) {
+      const double t = sol.s[k];
+      e = std::max(e, (sol.costate.col(k) - exact.costate(t)).cwiseAbs().maxCoeff());
+      const double b = -12.0 / (1 - h * h);
+      EXPECT_NEAR(sol.costate(0, k), -b, 1e-4) << "node " << k;
+      EXPECT_NEAR(sol.costate(1, k), b * (t - 0.5), 1e-4) << "node " << k;
+    }
+    costate_error.push_back(e);
+  }
+  EXPECT_NEAR(cost_error[0] / cost_error[1], 4.0, 0.1);
+  EXPECT_NEAR(costate_error[0] / costate_error[1], 4.0, 0.2);
+  EXPECT_LT(costate_error[1], 0.04);
+}
+
+TEST(MultipleShooting, OpenLoopPoweredDescentAgreesWithCollocation) {
+  const auto p = load_problem("powered_descent_open_loop", {});
+  const double umin = p.config.number("umin"), umax = p.config.number("umax");
+  const DirectSolution ms = shoot(p, 20);
+  print("multiple shooting K = 20", ms);
+  ASSERT_TRUE(ms.summary.converged) << ms.summary.report();
+  const Eigen::VectorXd zf = ms.z.col(ms.z.cols() - 1);
+  for (int i = 0; i < 4; ++i) EXPECT_LE(std::abs(zf(i)), 1e-6) << "target component " << i;
+  for (int k = 0; k < ms.u.cols(); ++k) {
+    const double n2 = ms.u.col(k).squaredNorm();
+    EXPECT_GE(n2, umin * umin - 1e-8) << "node " << k;
+    EXPECT_LE(n2, umax * umax + 1e-8) << "node " << k;
+  }
+  DirectOptions co;
+  co.nodes = 41;
+  const DirectSolution col = solve_collocation(p.ocp, co);
+  print("collocation N = 41", col);
+  ASSERT_TRUE(col.summary.converged) << col.summary.report();
+  EXPECT_LT(std::abs(ms.tf - col.tf) / col.tf, 1e-2) << ms.tf << " vs " << col.tf;
+  EXPECT_NEAR(ms.cost.fuel, -zf(4), 1e-9 * std::abs(zf(4)));
+}
+
+TEST(MultipleShooting, SlsqpSingleShootingSolvesTheSameNlp) {
+  const auto p = load_problem("powered_descent_open_loop", {});
+  const DirectSolution ms = shoot(p, 10);
+  print("multiple shooting K = 10", ms);
+  ASSERT_TRUE(ms.summary.converged) << ms.summary.report();
+  const DirectSolution ss = solve_single_shooting_nlopt(p.ocp, 10, 1e-10, 2000);
+  print("single shooting SLSQP K = 10", ss);
+  ASSERT_TRUE(ss.summary.converged) << ss.summary.termination;
+  EXPECT_LT(std::abs(ss.tf - ms.tf) / ms.tf, 1e-4) << ss.tf << " vs " << ms.tf;
+  EXPECT_LT(std::abs(ss.cost.total - ms.cost.total) / std::abs(ms.cost.total), 1e-4)
+      << ss.cost.total << " vs " << ms.cost.total;
+}
+
+// The continuity rows' sensitivities (and the Simpson cost's gradient, as the
+// last row) against central differences, in the variables of one interior
+// interval (z_k, u_k) and tf, at a point off the feasible manifold. Compared in
+// the NLP's own scaled units (IPOPT's user scaling: rows and variables by the
+// states' magnitudes, the cost row by its largest entry), the measure in which
+// CVODES' relative tolerance bounds the error: unscaled, a small entry next to
+// a large state (dP_yz/du ~ 0.4 with P_yz ~ 1e4) shows the 1e-10 tolerance as 1e-6.
+TEST(MultipleShooting, ContinuityJacobianMatchesFiniteDifferences) {
+  const auto p = load_problem("powered_descent_open_loop", {});
+  MultipleShootingOptions o;
+  o.intervals = 3;
+  const InitialGuess guess = default_initial_guess(p.ocp, 4);
+  MultipleShootingNlp nlp(p.ocp, o, guess);
+  const int n = nlp.num_variables(), m = nlp.num_constraints(), nz = p.ocp->nz();
+  double f_typ;
+  std::vector<double> xs, gs;
+  nlp.typical_magnitudes(f_typ, xs, gs);
+  ASSERT_EQ(static_cast<int>(xs.size()), n);
+  ASSERT_EQ(static_cast<int>(gs.size()), m);
+  Eigen::VectorXd x(n);
+  nlp.initial_point(x.data());
+  const int k = 1;
+  x.segment(nlp.u_index(k), p.ocp->nu()) << 0.3, 0.6;
+  x(nlp.tf_index()) = 27.0;
+  x.segment(nlp.z_index(k), nz) *= 1.01;
+  std::vector<int> cols;
+  for (int j = 0; j < nz + p.ocp->nu(); ++j) cols.push_back(nlp.z_index(k) + j);
+  cols.push_back(nlp.tf_index());
+  const int nk = static_cast<int>(cols.size());
+
+  Eigen::VectorXd grad(n);
+  nlp.objective_gradient(x.data(), grad.data());
+  double cost_scale = 0.0;
+  for (int j : cols) cost_scale = std::max(cost_scale, std::abs(grad(j) * xs[j]));
+  auto f = [&](const Eigen::VectorXd& y) {
+    Eigen::VectorXd xx = x;
+    for (int j = 0; j < nk; ++j) xx(cols[j]) = y(j) * xs[cols[j]];
+    Eigen::VectorXd out(m + 1);
+    nlp.constraints(xx.data(), out.data());
+    for (int i = 0; i < m; ++i) out(i) /= gs[i];
+    out(m) = nlp.objective(xx.data()) / cost_scale;
+    return out;
+  };
+  const Eigen::MatrixXd J = nlp.dense_jacobian(x.data());
+  Eigen::MatrixXd analytic(m + 1, nk);
+  Eigen::VectorXd y(nk);
+  for (int j = 0; j < nk; ++j) {
+    const int c = cols[j];
+    for (int i = 0; i < m; ++i) analytic(i, j) = J(i, c) * xs[c] / gs[i];
+    analytic(m, j) = grad(c) * xs[c] / cost_scale;
+    y(j) = x(c) / xs[c];
+  }
+  // Continuity k-1 is the identity in z_k; continuity k carries the sensitivities.
+  EXPECT_GT(analytic.block(k * nz, 0, nz, nz).cwiseAbs().maxCoeff(), 0.5);
+  const DerivativeCheck c = check_jacobian_best_step(f, y, analytic);
+  EXPECT_LE(c.max_error, 1e-6) << c.report();
+}
+
+}  // namespace
+}  // namespace statlin
