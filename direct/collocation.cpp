@@ -474,6 +474,15 @@ DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOpt
   } else {
     sol.costate.col(0) = sol.costate.col(K) = nu_k.col(0);
   }
+  // At tf the free components are known exactly: lambda_i(tf) = -dPhi/dz_i.
+  {
+    Eigen::VectorXd phi_z(nz);
+    ocp->terminal_cost_gradient(sol.z.col(K).data(), phi_z.data());
+    std::vector<bool> fixed(nz, false);
+    for (const auto& t : ocp->data().target) fixed[t.index] = true;
+    for (int i = 0; i < nz; ++i)
+      if (!fixed[i]) sol.costate(i, K) = -phi_z(i);
+  }
   sol.costate0 = sol.costate.col(0);
   sol.path_constraints.resize(nc, N);
   for (int k = 0; k < N && nc > 0; ++k)

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "direct/nlp.hpp"
+#include "integrators/control_law.hpp"
 #include "ocp/ocp.hpp"
 
 namespace statlin {
@@ -40,8 +41,11 @@ struct CostSplit {
 struct DirectSolution {
   std::string method, scheme;
   double tf = 0.0;
-  std::vector<double> s;    // nodes (normalised)
-  Eigen::MatrixXd z, u;     // nz x N, nu x N
+  std::vector<double> s;  // nodes (normalised)
+  Eigen::MatrixXd z, u;   // nz x N, nu x N
+  // How u between nodes is meant: linear for collocation, constant on each
+  // interval (u_N repeats u_{N-1}) for the shooting methods.
+  Interpolation control_interpolation = Interpolation::piecewise_linear;
   Eigen::MatrixXd costate;  // nz x N, in the convention of DESIGN.md §1
   Eigen::VectorXd costate0;
   Eigen::MatrixXd path_constraints;  // nc x N at the solution

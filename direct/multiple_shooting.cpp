@@ -336,6 +336,7 @@ DirectSolution solve_multiple_shooting(std::shared_ptr<const Ocp> ocp,
   DirectSolution sol;
   sol.method = "multiple-shooting";
   sol.scheme = "cvodes";
+  sol.control_interpolation = Interpolation::piecewise_constant;
   sol.tf = nlp.tf(x);
   sol.summary = r.summary;
   sol.s = uniform_grid(K + 1);
@@ -605,6 +606,8 @@ DirectSolution solve_single_shooting_nlopt(std::shared_ptr<const Ocp> ocp, int i
   DirectSolution sol;
   sol.method = "single-shooting";
   sol.scheme = "cvodes";
+  sol.control_interpolation = Interpolation::piecewise_constant;
+  sol.summary.solver = "NLopt SLSQP";
   std::vector<double> xi(p.start().data(), p.start().data() + n);
   const auto t0 = Clock::now();
   SlsqpData data{&p, 1.0};

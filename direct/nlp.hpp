@@ -43,6 +43,7 @@ struct IpoptOptions {
 
 // Ceres-style summary of what the NLP solver did.
 struct NlpSummary {
+  std::string solver = "IPOPT";
   bool converged = false;
   std::string termination;  // IPOPT's status
   int iterations = 0;

@@ -10,12 +10,21 @@
 
 namespace statlin {
 
-ControlLaw control_law_of(const DirectSolution& solution) {
+namespace {
+ControlLaw law_through_nodes(const std::vector<double>& s, const Eigen::MatrixXd& u,
+                             Interpolation interpolation) {
   ControlLaw law;
-  law.interpolation = Interpolation::piecewise_linear;
-  law.knots = solution.s;
-  law.values = solution.u;
+  law.interpolation = interpolation;
+  law.knots = s;
+  law.values = interpolation == Interpolation::piecewise_constant
+                   ? Eigen::MatrixXd(u.leftCols(u.cols() - 1))
+                   : u;
   return law;
+}
+}  // namespace
+
+ControlLaw control_law_of(const DirectSolution& solution) {
+  return law_through_nodes(solution.s, solution.u, solution.control_interpolation);
 }
 
 SolutionChecks check_solution(std::shared_ptr<const Ocp> ocp, const DirectSolution& solution) {
@@ -85,7 +94,10 @@ nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& sol,
   j["residual"] = sol.summary.constraint_violation;
   j["wall_s"] = sol.summary.wall_s;
   j["error_indicator"] = checks.error_indicator;
-  j["summary"] = {{"solver", "IPOPT"},
+  j["control_interpolation"] = sol.control_interpolation == Interpolation::piecewise_constant
+                                   ? "piecewise-constant"
+                                   : "piecewise-linear";
+  j["summary"] = {{"solver", sol.summary.solver},
                   {"termination", sol.summary.termination},
                   {"iterations", sol.summary.iterations},
                   {"wall_s", sol.summary.wall_s},
@@ -149,7 +161,9 @@ StoredSolution read_solution(const std::string& path) {
     const int N = static_cast<int>(t.size());
     if (N < 2 || static_cast<int>(u.size()) != N || static_cast<int>(z.size()) != N || !(s.tf > 0))
       throw InputError(path + ": inconsistent solution arrays");
-    s.law.interpolation = Interpolation::piecewise_linear;
+    const std::string interp = j.value("control_interpolation", std::string("piecewise-linear"));
+    if (interp != "piecewise-linear" && interp != "piecewise-constant")
+      throw InputError(path + ": unknown control_interpolation '" + interp + "'");
     s.law.values.resize(static_cast<Eigen::Index>(u[0].size()), N);
     s.guess.z.resize(static_cast<Eigen::Index>(z[0].size()), N);
     for (int k = 0; k < N; ++k) {
@@ -163,6 +177,9 @@ StoredSolution read_solution(const std::string& path) {
     s.law.knots.back() = 1.0;
     s.guess.s = s.law.knots;
     s.guess.u = s.law.values;
+    s.law = law_through_nodes(s.law.knots, s.law.values,
+                              interp == "piecewise-constant" ? Interpolation::piecewise_constant
+                                                             : Interpolation::piecewise_linear);
     s.guess.tf = s.tf;
   } catch (const nlohmann::json::exception& e) {
     throw InputError(path + ": missing or malformed solution key (" + std::string(e.what()) + ")");

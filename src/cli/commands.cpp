@@ -8,6 +8,7 @@
 
 #include "core/errors.hpp"
 #include "direct/collocation.hpp"
+#include "direct/multiple_shooting.hpp"
 #include "direct/solution_output.hpp"
 #include "integrators/cvodes_integrator.hpp"
 #include "io/atomic_file.hpp"
@@ -154,8 +155,11 @@ Action add_solve_command(CLI::App& app) {
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("solve", "solve the SL optimal control problem");
   cmd->add_option("config", a->config, "built-in problem name or TOML file")->required();
-  cmd->add_option("--method", a->method, "direct | multiple-shooting | indirect");
-  cmd->add_option("--nodes", a->nodes, "grid nodes (default: the config's `nodes`)");
+  cmd->add_option("--method", a->method,
+                  "direct (collocation) | multiple-shooting (CVODES + IPOPT) | single-shooting "
+                  "(CVODES + NLopt SLSQP)");
+  cmd->add_option("--nodes", a->nodes,
+                  "grid nodes (default: the config's `nodes`; 41 for shooting)");
   cmd->add_option("--scheme", a->scheme, "trapezoidal | hermite-simpson");
   cmd->add_option("--init", a->init, "start from a solution.json");
   cmd->add_option("--max-iter", a->max_iter, "NLP iteration limit");
@@ -169,10 +173,16 @@ Action add_solve_command(CLI::App& app) {
   cmd->add_option("--out", a->out, "output directory")->required();
   return [a] {
     ProblemInstance problem = load_problem(a->config, a->overrides);
-    if (a->method != "direct")
-      throw InputError("--method '" + a->method + "' is not available yet (available: direct)");
+    const bool shooting = a->method == "multiple-shooting" || a->method == "single-shooting";
+    if (a->method != "direct" && !shooting)
+      throw InputError(
+          "--method '" + a->method +
+          "' is not available (available: direct, multiple-shooting, single-shooting)");
     DirectOptions options;
-    options.nodes = a->nodes > 0 ? a->nodes : static_cast<int>(problem.config.integer("nodes"));
+    // Shooting integrates every interval with sensitivities: 40 intervals unless asked.
+    options.nodes = a->nodes > 0 ? a->nodes
+                    : shooting   ? 41
+                                 : static_cast<int>(problem.config.integer("nodes"));
     if (options.nodes < 3) throw InputError("--nodes must be at least 3");
     if (a->scheme == "trapezoidal")
       options.scheme = Scheme::trapezoidal;
@@ -198,7 +208,18 @@ Action add_solve_command(CLI::App& app) {
         throw InputError(a->init + ": state or control dimension differs from the problem");
       guess = stored.guess;
     }
-    const DirectSolution sol = solve_collocation(problem.ocp, options, guess ? &*guess : nullptr);
+    const InitialGuess* start = guess ? &*guess : nullptr;
+    DirectSolution sol;
+    if (a->method == "direct") {
+      sol = solve_collocation(problem.ocp, options, start);
+    } else if (a->method == "multiple-shooting") {
+      MultipleShootingOptions ms;
+      ms.intervals = options.nodes - 1;
+      ms.ipopt = options.ipopt;
+      sol = solve_multiple_shooting(problem.ocp, ms, start);
+    } else {
+      sol = solve_single_shooting_nlopt(problem.ocp, options.nodes - 1, 1e-10, a->max_iter, start);
+    }
     const SolutionChecks checks = check_solution(problem.ocp, sol);
     const nlohmann::json j = solution_json(*problem.ocp, sol, checks, problem.entry.name,
                                            problem.config.to_json(), problem.config.to_toml());
