@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <random>
 
 #include "core/errors.hpp"
 #include "integrators/cvodes_integrator.hpp"
@@ -64,9 +65,6 @@ class CollocationNlp final : public NlpProblem {
     n_ = points_ * nw_ + (free_tf_ ? 1 : 0);
     m_ = static_cast<int>(defects_.size()) * nz_ +
          static_cast<int>(constrained_points_.size()) * nc_;
-    build_jacobian_structure();
-    build_hessian_structure();
-
     // Start: the guess interpolated onto the collocation points.
     x0_.resize(n_);
     for (int p = 0; p < points_; ++p) {
@@ -74,6 +72,9 @@ class CollocationNlp final : public NlpProblem {
       interpolate(guess, s, x0_.data() + p * nw_);
     }
     if (free_tf_) x0_(n_ - 1) = std::clamp(guess.tf, o.data().tf.min, o.data().tf.max);
+    probe_sparsity();
+    build_jacobian_structure();
+    build_hessian_structure();
     tf_fixed_ = o.data().tf.value;
     scratch_.resize(points_);
   }
@@ -173,9 +174,10 @@ class CollocationNlp final : public NlpProblem {
         const auto& s = scratch_[p];
         const auto& block = idx.rhs[t];
         for (int j = 0; j < nz_; ++j)
-          for (int i = 0; i < nz_; ++i) values[block[i + j * nz_]] -= T * beta * s.Fz(i, j);
+          for (int i = 0; i < nz_; ++i) add(values, block[i + j * nz_], -T * beta * s.Fz(i, j));
         for (int j = 0; j < nu_; ++j)
-          for (int i = 0; i < nz_; ++i) values[block[i + (nz_ + j) * nz_]] -= T * beta * s.Fu(i, j);
+          for (int i = 0; i < nz_; ++i)
+            add(values, block[i + (nz_ + j) * nz_], -T * beta * s.Fu(i, j));
         if (free_tf_)
           for (int i = 0; i < nz_; ++i) values[idx.tf[i]] -= beta * s.F(i);
       }
@@ -188,9 +190,9 @@ class CollocationNlp final : public NlpProblem {
         ocp_->path_constraint_derivatives(zp(x, p), up(x, p), c.data(), cz.data(), cu.data());
         const auto& block = path_index_[q];
         for (int j = 0; j < nz_; ++j)
-          for (int i = 0; i < nc_; ++i) values[block[i + j * nc_]] += cz(i, j);
+          for (int i = 0; i < nc_; ++i) add(values, block[i + j * nc_], cz(i, j));
         for (int j = 0; j < nu_; ++j)
-          for (int i = 0; i < nc_; ++i) values[block[i + (nz_ + j) * nc_]] += cu(i, j);
+          for (int i = 0; i < nc_; ++i) add(values, block[i + (nz_ + j) * nc_], cu(i, j));
       }
     }
   }
@@ -222,8 +224,7 @@ class CollocationNlp final : public NlpProblem {
                          nc_ > 0 ? rho.data() : nullptr, H.data());
       const auto& block = hess_point_index_[p];
       for (int c = 0; c < nw_; ++c)
-        for (int r = c; r < nw_; ++r)
-          if (block[r + c * nw_] >= 0) values[block[r + c * nw_]] += H(r, c);
+        for (int r = c; r < nw_; ++r) add(values, block[r + c * nw_], H(r, c));
       if (free_tf_) {
         ocp_->rhs_derivatives(zp(x, p), up(x, p), F.data(), Fz.data(), Fu.data());
         ocp_->running_cost_gradient(zp(x, p), up(x, p), lz.data(), lu.data());
@@ -310,7 +311,9 @@ class CollocationNlp final : public NlpProblem {
         std::vector<int> block(static_cast<std::size_t>(nz_) * nw_);
         for (int j = 0; j < nw_; ++j)
           for (int i = 0; i < nz_; ++i)
-            block[i + j * nz_] = entry(index, jac_rows_, jac_cols_, r0 + i, p * nw_ + j);
+            block[i + j * nz_] = jac_pattern_[i + j * nz_]
+                                     ? entry(index, jac_rows_, jac_cols_, r0 + i, p * nw_ + j)
+                                     : -1;
         idx.rhs.push_back(std::move(block));
       }
       for (auto [p, c] : defects_[d].linear) {
@@ -332,21 +335,18 @@ class CollocationNlp final : public NlpProblem {
       std::vector<int> block(static_cast<std::size_t>(nc_) * nw_);
       for (int j = 0; j < nw_; ++j)
         for (int i = 0; i < nc_; ++i)
-          block[i + j * nc_] =
-              entry(index, jac_rows_, jac_cols_, rc + static_cast<int>(q) * nc_ + i, p * nw_ + j);
+          block[i + j * nc_] = path_pattern_[i + j * nc_]
+                                   ? entry(index, jac_rows_, jac_cols_,
+                                           rc + static_cast<int>(q) * nc_ + i, p * nw_ + j)
+                                   : -1;
       path_index_.push_back(std::move(block));
     }
   }
 
   void build_hessian_structure() {
     std::map<std::pair<int, int>, int> index;
-    const int nx = ocp_->nx();
-    const bool moments = ocp_->has_moments();
-    // In a moment system F and l are linear in P: its P-P block is structurally zero
-    // (path constraints may be nonlinear in P, e.g. the chance constraints).
     auto structural = [&](int r, int c) {
-      const bool rp = r >= nx && r < nz_, cp = c >= nx && c < nz_;
-      return !(moments && rp && cp && nc_ == 0);
+      return hess_pattern_[r + c * nw_] || hess_pattern_[c + r * nw_];
     };
     hess_point_index_.assign(points_, std::vector<int>(static_cast<std::size_t>(nw_) * nw_, -1));
     for (int p = 0; p < points_; ++p)
@@ -369,6 +369,56 @@ class CollocationNlp final : public NlpProblem {
     }
   }
 
+  // Entries that a model leaves structurally zero (most of Fz in a moment
+  // system: P' depends on P only through A; the P-P block of the Hessian) are
+  // found by evaluating the AD derivatives at random points near the start,
+  // where an accidental zero has probability zero. A nonzero that later lands
+  // outside the pattern is counted (and must never happen: tests check it).
+  void probe_sparsity() {
+    jac_pattern_.assign(static_cast<std::size_t>(nz_) * nw_, 0);
+    path_pattern_.assign(static_cast<std::size_t>(std::max(nc_, 1)) * nw_, 0);
+    hess_pattern_.assign(static_cast<std::size_t>(nw_) * nw_, 0);
+    std::mt19937 rng(20261214);
+    std::uniform_real_distribution<double> d(-1.0, 1.0);
+    Eigen::VectorXd F(nz_), c(std::max(nc_, 1)), mu(nz_), rho(std::max(nc_, 1));
+    Eigen::MatrixXd Fz(nz_, nz_), Fu(nz_, nu_), cz(std::max(nc_, 1), nz_),
+        cu(std::max(nc_, 1), nu_);
+    Eigen::MatrixXd H(nw_, nw_);
+    for (int trial = 0; trial < 4; ++trial) {
+      const int p = (trial * (points_ - 1)) / 3;
+      Eigen::VectorXd w = x0_.segment(p * nw_, nw_);
+      for (int i = 0; i < nw_; ++i) w(i) += 0.1 * d(rng) * std::max(1e-2, std::abs(w(i)));
+      for (int i = 0; i < nz_; ++i) mu(i) = d(rng);
+      for (int i = 0; i < rho.size(); ++i) rho(i) = d(rng);
+      ocp_->rhs_derivatives(w.data(), w.data() + nz_, F.data(), Fz.data(), Fu.data());
+      for (int j = 0; j < nz_; ++j)
+        for (int i = 0; i < nz_; ++i) jac_pattern_[i + j * nz_] |= Fz(i, j) != 0.0;
+      for (int j = 0; j < nu_; ++j)
+        for (int i = 0; i < nz_; ++i) jac_pattern_[i + (nz_ + j) * nz_] |= Fu(i, j) != 0.0;
+      if (nc_ > 0) {
+        ocp_->path_constraint_derivatives(w.data(), w.data() + nz_, c.data(), cz.data(), cu.data());
+        for (int j = 0; j < nz_; ++j)
+          for (int i = 0; i < nc_; ++i) path_pattern_[i + j * nc_] |= cz(i, j) != 0.0;
+        for (int j = 0; j < nu_; ++j)
+          for (int i = 0; i < nc_; ++i) path_pattern_[i + (nz_ + j) * nc_] |= cu(i, j) != 0.0;
+      }
+      ocp_->node_hessian(w.data(), w.data() + nz_, 0.5 + 0.5 * d(rng) + 1.0, mu.data(),
+                         nc_ > 0 ? rho.data() : nullptr, H.data());
+      for (int i = 0; i < nw_ * nw_; ++i) hess_pattern_[i] |= H.data()[i] != 0.0;
+    }
+  }
+
+  void add(double* values, int index, double v) {
+    if (index >= 0)
+      values[index] += v;
+    else if (v != 0.0)
+      ++sparsity_misses_;
+  }
+
+ public:
+  long sparsity_misses() const { return sparsity_misses_; }
+
+ private:
   struct DefectIndex {
     std::vector<std::vector<int>> linear, rhs;
     std::vector<int> tf;
@@ -393,6 +443,8 @@ class CollocationNlp final : public NlpProblem {
   std::vector<int> hess_terminal_index_;
   Eigen::VectorXd x0_;
   std::vector<PointScratch> scratch_;
+  std::vector<char> jac_pattern_, path_pattern_, hess_pattern_;
+  long sparsity_misses_ = 0;
 };
 
 }  // namespace
@@ -436,6 +488,9 @@ DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOpt
   const InitialGuess start = guess != nullptr ? *guess : default_initial_guess(ocp, points);
   CollocationNlp nlp(ocp, options, start);
   const NlpResult r = solve_with_ipopt(nlp, options.ipopt);
+  if (nlp.sparsity_misses() > 0)
+    throw std::logic_error("collocation: " + std::to_string(nlp.sparsity_misses()) +
+                           " derivative entries fell outside the probed sparsity pattern");
 
   const int nz = ocp->nz(), nu = ocp->nu(), nc = ocp->nc(), N = options.nodes;
   const int stride = nlp.hermite_simpson() ? 2 : 1;

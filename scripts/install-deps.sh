@@ -10,6 +10,7 @@ packages=(
   libnlopt-cxx-dev       # NLopt 2.7
   libboost-dev           # Boost.Odeint (headers)
   coinor-libipopt-dev    # IPOPT (direct methods)
+  libopenblas0-serial    # optimised BLAS behind IPOPT/MUMPS (serial: deterministic, no thread clash)
   libgtest-dev libgmock-dev
   libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libtomlplusplus-dev
