@@ -1,0 +1,44 @@
+// Direct solves of the paper problems at N = 150 (the paper's grid): wall
+// time, IPOPT iterations, and the split between our function/derivative
+// evaluation and IPOPT's own work (linear algebra). One solve per iteration:
+// run with --benchmark_repetitions to get a spread.
+#include <benchmark/benchmark.h>
+
+#include "direct/collocation.hpp"
+#include "registry.hpp"
+
+namespace {
+
+void solve_direct(benchmark::State& state, const char* problem, statlin::Scheme scheme) {
+  const auto p = statlin::load_problem(problem, {});
+  statlin::DirectOptions options;
+  options.nodes = 150;
+  options.scheme = scheme;
+  statlin::NlpSummary last;
+  for (auto _ : state) {
+    const auto sol = statlin::solve_collocation(p.ocp, options);
+    benchmark::DoNotOptimize(sol.tf);
+    last = sol.summary;
+  }
+  state.counters["converged"] = last.converged ? 1 : 0;
+  state.counters["iterations"] = last.iterations;
+  state.counters["eval_s"] = last.function_eval_s;
+  state.counters["ipopt_s"] = last.wall_s - last.function_eval_s;
+}
+
+// Problems 7 and 8 are left out: with the printed weights they do not converge
+// (README, "The paper's numbers"), and timing a failure measures nothing.
+BENCHMARK_CAPTURE(solve_direct, open_loop_trapezoidal, "powered_descent_open_loop",
+                  statlin::Scheme::trapezoidal)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(solve_direct, open_loop_hermite_simpson, "powered_descent_open_loop",
+                  statlin::Scheme::hermite_simpson)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();
