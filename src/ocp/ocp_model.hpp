@@ -95,30 +95,7 @@ class OcpModel final : public Ocp {
     constexpr int N = NZ + NU;
     Eigen::Map<Eigen::Matrix<double, N, N>> Hm(H);
     if constexpr (System::has_moments) {
-      // F and l are linear in P: differentiate the rows of w = (m, u) twice
-      // (outer Jet over w, inner over all of (z, u)) and mirror; P-P stays zero.
-      constexpr int NW = NX + NU;
-      using Inner = ad::Jet<double, N>;
-      using Outer = ad::Jet<Inner, NW>;
-      Outer zj[NZ], uj[NU];
-      for (int i = 0; i < NZ; ++i) {
-        zj[i] = Outer(Inner(z[i]));
-        zj[i].a.v[i] = 1.0;
-        if (i < NX) zj[i].v[i].a = 1.0;
-      }
-      for (int i = 0; i < NU; ++i) {
-        uj[i] = Outer(Inner(u[i]));
-        uj[i].a.v[NZ + i] = 1.0;
-        uj[i].v[NX + i].a = 1.0;
-      }
-      const Outer phi = node_lagrangian(zj, uj, a, mu);
-      Hm.setZero();
-      auto w_index = [](int r) { return r < NX ? r : NZ + (r - NX); };
-      for (int r = 0; r < NW; ++r)
-        for (int col = 0; col < N; ++col) {
-          Hm(w_index(r), col) = phi.v[r].v[col];
-          Hm(col, w_index(r)) = phi.v[r].v[col];
-        }
+      moment_hessian(z, u, a, mu, Hm);
     } else {
       node_hessian_reference(z, u, a, mu, nullptr, H);
     }
@@ -191,6 +168,103 @@ class OcpModel final : public Ocp {
   }
 
  private:
+  // The node Lagrangian of a moment system, written with the symmetric matrix S
+  // of the covariance multipliers (S_ii = mu_P,ii, S_ij = mu_P,ij / 2) so that
+  // sum_{i<=j} mu_P,ij (A P + P A^T + G G^T)_ij = 2 sum_ik A_ik (S P)_ik + tr(S G G^T):
+  //   phi = mu_m . f(w) + 2 sum_ik (S P)_ik A_ik(w) + tr(S G G^T(w)) + a (L(w) + R(u)) + a tr(Q P),
+  // w = (m, u). phi is linear in P, so the P-P block is zero, the w-P block needs
+  // only D_w A (second derivatives of f), and the w-w block third derivatives of f
+  // with P held constant. Equal to the reference to rounding (tests/test_node_hessian.cpp).
+  template <class Map>
+  void moment_hessian(const double* z, const double* u, double a, const double* mu, Map& Hm) const {
+    constexpr int NW = NX + NU;
+    const auto& model = system_.model;
+    double P[NX * NX], S[NX * NX], C[NX * NX];
+    unpack_symmetric(z + NX, NX, P);
+    for (int i = 0; i < NX; ++i)
+      for (int j = 0; j < NX; ++j) {
+        const double m = mu[NX + packed_index(std::min(i, j), std::max(i, j), NX)];
+        S[i * NX + j] = i == j ? m : 0.5 * m;
+      }
+    for (int i = 0; i < NX; ++i)
+      for (int k = 0; k < NX; ++k) {
+        double c = 0.0;
+        for (int l = 0; l < NX; ++l) c += S[i * NX + l] * P[l * NX + k];
+        C[i * NX + k] = c;
+      }
+    auto w_index = [](int r) { return r < NX ? r : NZ + (r - NX); };
+    Hm.setZero();
+
+    // w-w block: a Hessian Jet over w, with one more level over m for A.
+    {
+      using W1 = ad::Jet<double, NW>;
+      using W2 = ad::Jet<W1, NW>;
+      using JA = ad::Jet<W2, NX>;
+      W2 w[NW];
+      for (int r = 0; r < NW; ++r) {
+        const double val = r < NX ? z[r] : u[r - NX];
+        w[r] = W2(W1(val));
+        w[r].a.v[r] = 1.0;
+        w[r].v[r].a = 1.0;
+      }
+      JA mj[NX], uj[NU], fj[NX];
+      for (int i = 0; i < NX; ++i) {
+        mj[i] = JA(w[i]);
+        mj[i].v[i] = W2(1.0);
+      }
+      for (int i = 0; i < NU; ++i) uj[i] = JA(w[NX + i]);
+      model.f(mj, uj, fj);
+      W2 g[NX * System::nw_max];
+      model.G(w, w + NX, g);
+      W2 phi = a * (model.running_cost(w, w + NX) + model.regularization(w + NX));
+      for (int i = 0; i < NX; ++i) {
+        if (mu[i] != 0.0) phi += mu[i] * fj[i].a;
+        for (int k = 0; k < NX; ++k)
+          if (C[i * NX + k] != 0.0) phi += (2.0 * C[i * NX + k]) * fj[i].v[k];
+      }
+      for (int i = 0; i < NX; ++i)
+        for (int j = 0; j < NX; ++j) {
+          if (S[i * NX + j] == 0.0) continue;
+          W2 gg = g[i * System::nw_max] * g[j * System::nw_max];
+          for (int q = 1; q < System::nw_max; ++q)
+            gg += g[i * System::nw_max + q] * g[j * System::nw_max + q];
+          phi += S[i * NX + j] * gg;
+        }
+      for (int r = 0; r < NW; ++r)
+        for (int c = 0; c < NW; ++c) Hm(w_index(r), w_index(c)) = phi.v[r].v[c];
+    }
+
+    // w-P block: d/dw of dphi/dp_e = 2 sum_i (A_ij S_ik + [k != j] A_ik S_ij), e = (k, j), k <= j.
+    {
+      using W1 = ad::Jet<double, NW>;
+      using JA = ad::Jet<W1, NX>;
+      JA mj[NX], uj[NU], fj[NX];
+      for (int i = 0; i < NX; ++i) {
+        mj[i] = JA(W1(z[i]));
+        mj[i].a.v[i] = 1.0;
+        mj[i].v[i] = W1(1.0);
+      }
+      for (int i = 0; i < NU; ++i) {
+        uj[i] = JA(W1(u[i]));
+        uj[i].a.v[NX + i] = 1.0;
+      }
+      model.f(mj, uj, fj);
+      // dA[i][k] = D_w A_ik.
+      for (int k = 0; k < NX; ++k)
+        for (int j = k; j < NX; ++j) {
+          const int e = NX + packed_index(k, j, NX);
+          for (int r = 0; r < NW; ++r) {
+            double v = 0.0;
+            for (int i = 0; i < NX; ++i) {
+              v += fj[i].v[j].v[r] * S[i * NX + k];
+              if (k != j) v += fj[i].v[k].v[r] * S[i * NX + j];
+            }
+            Hm(w_index(r), e) = Hm(e, w_index(r)) = 2.0 * v;
+          }
+        }
+    }
+  }
+
   template <class T>
   T node_lagrangian(const T* z, const T* u, double a, const double* mu) const {
     T F[NZ];
