@@ -37,7 +37,10 @@ inline double normal_quantile(double p) {
     x = -(((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
         ((((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1);
   }
-  const double e = 0.5 * std::erfc(-x / std::sqrt(2.0)) - p;
+  // Phi(x) - p; in the upper half as (1 - p) - Phi(-x) (1 - p is exact there), since
+  // Phi(x) - p would cancel catastrophically as p -> 1.
+  const double e = p <= 0.5 ? 0.5 * std::erfc(-x / std::sqrt(2.0)) - p
+                            : (1.0 - p) - 0.5 * std::erfc(x / std::sqrt(2.0));
   const double u = e * std::sqrt(2 * M_PI) * std::exp(x * x / 2);
   return x - u / (1 + x * u / 2);
 }

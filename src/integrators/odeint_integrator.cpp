@@ -39,7 +39,17 @@ Trajectory integrate_odeint(const Ocp& ocp, const Eigen::VectorXd& z0, double tf
     std::vector<double> times{s_now};
     std::vector<int> which{-1};
     while (next < M && (output_s[next] <= s_end || k == K - 1)) {
-      times.push_back(std::max(output_s[next], s_now));
+      if (output_s[next] <= s_now) {
+        // An output at the start of the run (s = 0): the current state itself.
+        // Odeint's dense output cannot interpolate before its first step (its
+        // buffers are still empty: integrate_times crashed here).
+        out.z.col(next) = Eigen::Map<const Eigen::VectorXd>(z.data(), n);
+        law.evaluate(output_s[next], law.interval_of(output_s[next]), params.data(),
+                     out.u.col(next).data());
+        ++next;
+        continue;
+      }
+      times.push_back(output_s[next]);
       which.push_back(next++);
     }
     if (next < M) {
