@@ -22,7 +22,8 @@ Parameters read_parameters(const Config& config, ProblemData& data) {
   else if (disp == "diagonal")
     p.dispersion = Dispersion::diagonal;
   else
-    throw InputError("config key 'dispersion' must be \"column\" or \"diagonal\", got \"" + disp + "\"");
+    throw InputError("config key 'dispersion' must be \"column\" or \"diagonal\", got \"" + disp +
+                     "\"");
 
   data.state_names = {"y", "z", "vy", "vz", "mu"};
   const Eigen::VectorXd r0 = vector_from_config(config, "r0", 2);
@@ -42,7 +43,8 @@ Parameters read_parameters(const Config& config, ProblemData& data) {
   data.tf.max = positive_from_config(config, "tf_max");
   data.tf.value = positive_from_config(config, "tf_guess");
   if (!(data.tf.min < data.tf.max) || data.tf.value < data.tf.min || data.tf.value > data.tf.max)
-    throw InputError("config keys 'tf_min', 'tf_guess', 'tf_max' must satisfy tf_min <= tf_guess <= tf_max");
+    throw InputError(
+        "config keys 'tf_min', 'tf_guess', 'tf_max' must satisfy tf_min <= tf_guess <= tf_max");
   data.nw = p.dispersion == Dispersion::column ? 1 : nx;
   return p;
 }

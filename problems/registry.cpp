@@ -39,11 +39,16 @@ std::vector<ProblemEntry> problem_registry() {
        "paper Problem 8: partial feedback nu in R^10 with chance constraints at level p",
        default_config("powered_descent_chance"), with({"p", "barrier", "gain_penalty"}),
        maker<PoweredDescentChance>()},
-      {"linear_oscillator", "damped oscillator with additive noise (SL is exact)",
-       default_config("linear_oscillator"), {"sigma_scale", "Q_scale", "control_weight"},
+      {"linear_oscillator",
+       "damped oscillator with additive noise (SL is exact)",
+       default_config("linear_oscillator"),
+       {"sigma_scale", "Q_scale", "control_weight"},
        maker<LinearOscillator>()},
-      {"double_integrator", "deterministic OCP x'' = u with a closed-form solution",
-       default_config("double_integrator"), {"time_weight"}, maker<DoubleIntegrator>()},
+      {"double_integrator",
+       "deterministic OCP x'' = u with a closed-form solution",
+       default_config("double_integrator"),
+       {"time_weight"},
+       maker<DoubleIntegrator>()},
   };
 }
 
@@ -72,10 +77,9 @@ ProblemInstance load_problem(const std::string& config_argument,
                              const std::vector<std::string>& overrides) {
   std::string name = config_argument;
   std::string file_text;
-  const bool is_file = std::filesystem::exists(config_argument) ||
-                       config_argument.find('/') != std::string::npos ||
-                       (config_argument.size() > 5 &&
-                        config_argument.substr(config_argument.size() - 5) == ".toml");
+  const bool is_file =
+      std::filesystem::exists(config_argument) || config_argument.find('/') != std::string::npos ||
+      (config_argument.size() > 5 && config_argument.substr(config_argument.size() - 5) == ".toml");
   if (is_file) {
     std::ifstream in(config_argument);
     if (!in) throw InputError(config_argument + ": cannot read config file");
@@ -83,8 +87,7 @@ ProblemInstance load_problem(const std::string& config_argument,
     buf << in.rdbuf();
     file_text = buf.str();
     const Config raw = Config::from_toml(file_text, config_argument);
-    if (!raw.has("problem"))
-      throw InputError(config_argument + ": missing config key 'problem'");
+    if (!raw.has("problem")) throw InputError(config_argument + ": missing config key 'problem'");
     name = raw.string("problem");
   }
   ProblemEntry entry = find_problem(name);

@@ -14,6 +14,8 @@ T smooth_saturation(const T& s, double a, double b, double eps) {
   return 0.5 * (a + b) + 0.5 * (sqrt(da * da + eps * eps) - sqrt(db * db + eps * eps));
 }
 
-inline double exact_saturation(double s, double a, double b) { return std::clamp(s, a, b); }
+inline double exact_saturation(double s, double a, double b) {
+  return std::clamp(s, a, b);
+}
 
 }  // namespace statlin

@@ -15,7 +15,7 @@ namespace statlin::ad {
 template <class T, int N>
 struct Jet {
   static_assert(N > 0, "a Jet needs at least one derivative direction");
-  T a{};               // value
+  T a{};                 // value
   std::array<T, N> v{};  // derivatives
 
   constexpr Jet() = default;
@@ -38,7 +38,9 @@ template <class T, int N>
 struct is_jet<Jet<T, N>> : std::true_type {};
 
 // The innermost double of any (nested) scalar.
-inline double value_of(double x) { return x; }
+inline double value_of(double x) {
+  return x;
+}
 template <class T, int N>
 double value_of(const Jet<T, N>& x) {
   return value_of(x.a);
@@ -137,18 +139,18 @@ Jet<T, N> operator/(double c, const Jet<T, N>& y) {
 
 // ---- comparisons act on the value (branching in a model is piecewise smooth) ----
 
-#define STATLIN_JET_COMPARISON(op)                                   \
-  template <class T, int N>                                          \
-  bool operator op(const Jet<T, N>& x, const Jet<T, N>& y) {         \
-    return x.a op y.a;                                               \
-  }                                                                  \
-  template <class T, int N>                                          \
-  bool operator op(const Jet<T, N>& x, double c) {                   \
-    return x.a op c;                                                 \
-  }                                                                  \
-  template <class T, int N>                                          \
-  bool operator op(double c, const Jet<T, N>& x) {                   \
-    return c op x.a;                                                 \
+#define STATLIN_JET_COMPARISON(op)                           \
+  template <class T, int N>                                  \
+  bool operator op(const Jet<T, N>& x, const Jet<T, N>& y) { \
+    return x.a op y.a;                                       \
+  }                                                          \
+  template <class T, int N>                                  \
+  bool operator op(const Jet<T, N>& x, double c) {           \
+    return x.a op c;                                         \
+  }                                                          \
+  template <class T, int N>                                  \
+  bool operator op(double c, const Jet<T, N>& x) {           \
+    return c op x.a;                                         \
   }
 STATLIN_JET_COMPARISON(<)
 STATLIN_JET_COMPARISON(>)

@@ -1,8 +1,8 @@
 #include "config/config.hpp"
 
+#include <toml++/toml.h>
 #include <fstream>
 #include <sstream>
-#include <toml++/toml.h>
 
 #include "core/errors.hpp"
 
@@ -25,7 +25,9 @@ toml::table parse_or_throw(const std::string& text, const std::string& source) {
   }
 }
 
-bool is_numeric(const toml::node& n) { return n.is_integer() || n.is_floating_point(); }
+bool is_numeric(const toml::node& n) {
+  return n.is_integer() || n.is_floating_point();
+}
 
 bool same_kind(const toml::node& a, const toml::node& b) {
   if (is_numeric(a) && is_numeric(b)) return true;
@@ -108,7 +110,9 @@ void Config::apply_override(const std::string& assignment) {
   merge_toml(text, source);
 }
 
-bool Config::has(const std::string& key) const { return impl_->table.get(key) != nullptr; }
+bool Config::has(const std::string& key) const {
+  return impl_->table.get(key) != nullptr;
+}
 
 namespace {
 const toml::node& find(const toml::table& t, const std::string& key, const std::string& source) {

@@ -3,8 +3,8 @@
 // `--set key=value` overrides. Every key a user gives must exist in the
 // defaults and keep its type (integers may stand for floats); lookups that fail
 // throw InputError naming the key.
-#include <nlohmann/json.hpp>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 

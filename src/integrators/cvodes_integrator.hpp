@@ -22,11 +22,11 @@ enum class SensitivityRhs {
 };
 
 struct IntegratorOptions {
-  bool bdf = true;             // BDF with a dense AD Jacobian; false: Adams (non-stiff)
+  bool bdf = true;  // BDF with a dense AD Jacobian; false: Adams (non-stiff)
   double rtol = 1e-8;
-  double atol = 1e-8;          // scalar absolute tolerance...
-  Eigen::VectorXd atol_vector; // ...or one per component of z when non-empty
-  long max_steps = 200000;     // per output interval
+  double atol = 1e-8;           // scalar absolute tolerance...
+  Eigen::VectorXd atol_vector;  // ...or one per component of z when non-empty
+  long max_steps = 200000;      // per output interval
   bool sensitivity_error_control = true;
   SensitivityRhs sensitivity_rhs = SensitivityRhs::automatic_differentiation;
 };
@@ -42,12 +42,12 @@ struct SensitivityRequest {
 
 struct Trajectory {
   double tf = 0.0;
-  std::vector<double> s;                   // normalised output times
-  Eigen::MatrixXd z;                       // nz x M
-  Eigen::MatrixXd u;                       // nu x M, the control law at the output times
+  std::vector<double> s;                     // normalised output times
+  Eigen::MatrixXd z;                         // nz x M
+  Eigen::MatrixXd u;                         // nu x M, the control law at the output times
   std::vector<Eigen::MatrixXd> sensitivity;  // M entries, nz x Ns (initial, controls, tf order)
-  long steps = 0;                          // CVODES internal steps
-  std::vector<double> t() const;           // physical times s * tf
+  long steps = 0;                            // CVODES internal steps
+  std::vector<double> t() const;             // physical times s * tf
 };
 
 class CvodesIntegrator {

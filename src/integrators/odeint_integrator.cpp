@@ -56,8 +56,8 @@ Trajectory integrate_odeint(const Ocp& ocp, const Eigen::VectorXd& z0, double tf
       times.push_back(s_end);
       which.push_back(-1);
     }
-    auto stepper = odeint::make_dense_output(options.atol, options.rtol,
-                                             odeint::runge_kutta_dopri5<State>());
+    auto stepper =
+        odeint::make_dense_output(options.atol, options.rtol, odeint::runge_kutta_dopri5<State>());
     std::size_t idx = 0;
     odeint::integrate_times(stepper, system, z, times.begin(), times.end(), 1e-3 * (s_end - s_now),
                             [&](const State& x, double) {

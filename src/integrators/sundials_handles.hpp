@@ -18,7 +18,8 @@ namespace statlin::sundials {
 class Context {
  public:
   Context() {
-    if (SUNContext_Create(nullptr, &ctx_) != 0) throw std::runtime_error("SUNContext_Create failed");
+    if (SUNContext_Create(nullptr, &ctx_) != 0)
+      throw std::runtime_error("SUNContext_Create failed");
   }
   ~Context() { SUNContext_Free(&ctx_); }
   Context(const Context&) = delete;

@@ -1,9 +1,9 @@
 #include "io/atomic_file.hpp"
 
+#include <unistd.h>
 #include <filesystem>
 #include <fstream>
 #include <system_error>
-#include <unistd.h>
 
 #include "core/errors.hpp"
 

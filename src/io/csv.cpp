@@ -49,7 +49,8 @@ CsvTable read_csv(const std::string& path) {
       char* end = nullptr;
       const double v = std::strtod(c.c_str(), &end);
       if (c.empty() || end == nullptr || *end != '\0' || !std::isfinite(v))
-        throw InputError(path + ":" + std::to_string(lineno) + ": not a finite number: '" + c + "'");
+        throw InputError(path + ":" + std::to_string(lineno) + ": not a finite number: '" + c +
+                         "'");
       row.push_back(v);
     }
     table.rows.push_back(std::move(row));

@@ -26,7 +26,8 @@ Eigen::MatrixXd covariance_from_config(const Config& config, const std::string& 
     throw InputError("config key '" + key + "' must be a symmetric matrix");
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(P);
   if (eig.eigenvalues().minCoeff() < -1e-12 * scale)
-    throw InputError("config key '" + key + "' must be positive semi-definite (smallest eigenvalue " +
+    throw InputError("config key '" + key +
+                     "' must be positive semi-definite (smallest eigenvalue " +
                      std::to_string(eig.eigenvalues().minCoeff()) + ")");
   return P;
 }
@@ -56,7 +57,8 @@ Eigen::VectorXd vector_from_config(const Config& config, const std::string& key,
 double positive_from_config(const Config& config, const std::string& key, bool allow_zero) {
   const double x = config.number(key);
   if (!std::isfinite(x) || x < 0.0 || (!allow_zero && x == 0.0))
-    throw InputError("config key '" + key + "' must be " + (allow_zero ? "non-negative" : "positive"));
+    throw InputError("config key '" + key + "' must be " +
+                     (allow_zero ? "non-negative" : "positive"));
   return x;
 }
 

@@ -40,7 +40,7 @@ struct ProblemData {
   std::string name;
   std::vector<std::string> state_names;
   std::vector<std::string> control_names;  // without the `u_` / `nu_` prefix of trajectory.csv
-  std::string control_prefix = "u_";        // "nu_" for feedback parameters
+  std::string control_prefix = "u_";       // "nu_" for feedback parameters
   std::vector<std::string> path_constraint_names;
   Eigen::VectorXd m0;
   Eigen::MatrixXd P0;

@@ -3,10 +3,14 @@
 // (P_00, P_01, ..., P_0n, P_11, ..., P_nn) — the order of trajectory.csv.
 namespace statlin {
 
-constexpr int packed_size(int n) { return n * (n + 1) / 2; }
+constexpr int packed_size(int n) {
+  return n * (n + 1) / 2;
+}
 
 // Index of P_ij (i <= j) within the packed triangle.
-constexpr int packed_index(int i, int j, int n) { return i * n - i * (i - 1) / 2 + (j - i); }
+constexpr int packed_index(int i, int j, int n) {
+  return i * n - i * (i - 1) / 2 + (j - i);
+}
 
 // Full row-major n x n matrix from the packed triangle.
 template <class T>

@@ -27,16 +27,16 @@ struct MonteCarloOptions {
   long samples = 1000;
   std::uint64_t seed = 1;
   int threads = 1;
-  int steps = 10000;   // Euler–Maruyama steps on [0, tf]
-  int outputs = 201;   // moment snapshots, uniform in t (steps must be a multiple of outputs - 1)
+  int steps = 10000;  // Euler–Maruyama steps on [0, tf]
+  int outputs = 201;  // moment snapshots, uniform in t (steps must be a multiple of outputs - 1)
 };
 
 struct MonteCarloResult {
   MonteCarloOptions options;
   double tf = 0.0, dt = 0.0, wall_s = 0.0;
-  std::vector<double> t;              // snapshot times
-  Eigen::MatrixXd mean;               // nx x M
-  std::vector<Eigen::MatrixXd> cov;   // M entries, nx x nx (unbiased)
+  std::vector<double> t;             // snapshot times
+  Eigen::MatrixXd mean;              // nx x M
+  std::vector<Eigen::MatrixXd> cov;  // M entries, nx x nx (unbiased)
   // At tf, with 95% confidence half-widths (from the sample fourth moments).
   Eigen::VectorXd final_mean, final_std, final_mean_ci, final_std_ci;
   Eigen::MatrixXd final_cov, final_cov_ci;

@@ -15,7 +15,9 @@ Eigen::VectorXd Ocp::initial_state() const {
   return z;
 }
 
-Eigen::VectorXd Ocp::mean(const double* z) const { return Eigen::Map<const Eigen::VectorXd>(z, nx()); }
+Eigen::VectorXd Ocp::mean(const double* z) const {
+  return Eigen::Map<const Eigen::VectorXd>(z, nx());
+}
 
 Eigen::MatrixXd Ocp::covariance(const double* z) const {
   Eigen::MatrixXd P = Eigen::MatrixXd::Zero(nx(), nx());
@@ -29,7 +31,8 @@ std::vector<std::string> Ocp::state_column_names() const {
   for (const auto& s : names) cols.push_back("m_" + s);
   if (has_moments())
     for (std::size_t i = 0; i < names.size(); ++i)
-      for (std::size_t j = i; j < names.size(); ++j) cols.push_back("P_" + names[i] + "_" + names[j]);
+      for (std::size_t j = i; j < names.size(); ++j)
+        cols.push_back("P_" + names[i] + "_" + names[j]);
   return cols;
 }
 
