@@ -82,6 +82,19 @@ class MomentSystemSuite : public ::testing::TestWithParam<std::string> {
   double umin_ = 0, umax_ = 1, eps_ = 0.02;
 };
 
+// Suites over the problems a property applies to (instead of skipping the others):
+// the moment-specific checks over every stochastic problem, the constraint checks
+// over every problem with path constraints.
+class StochasticProblemSuite : public MomentSystemSuite {};
+class ConstrainedProblemSuite : public MomentSystemSuite {};
+
+std::vector<std::string> names_where(bool (*keep)(const Ocp&)) {
+  std::vector<std::string> names;
+  for (const auto& n : registered_names())
+    if (keep(*load_problem(n, {}).ocp)) names.push_back(n);
+  return names;
+}
+
 // ---- F and its Jacobians ----------------------------------------------------------
 
 TEST_P(MomentSystemSuite, RhsDerivativesMatchCentralDifferences) {
@@ -198,10 +211,9 @@ TEST_P(MomentSystemSuite, TraceTermsMatchTheFullCovariance) {
 
 // ---- path constraints ----------------------------------------------------------
 
-TEST_P(MomentSystemSuite, PathConstraintsAreFiniteAndTheirJacobiansMatch) {
+TEST_P(ConstrainedProblemSuite, PathConstraintsAreFiniteAndTheirJacobiansMatch) {
   const Ocp& o = ocp();
   const int nc = o.nc(), nz = o.nz(), nu = o.nu();
-  if (nc == 0) GTEST_SKIP() << "no path constraints";
   EXPECT_EQ(static_cast<int>(o.data().path_constraint_names.size()), nc);
   for (const SamplePoint& p : points(4004)) {
     // Two sentinels after the nc entries: nothing may be written past them.
@@ -240,9 +252,8 @@ TEST_P(MomentSystemSuite, PathConstraintsAreFiniteAndTheirJacobiansMatch) {
 // terms, which also checks the packing and the order of the triangle.
 // Tolerance 1e-7 of that size: the only error is the central difference for A
 // (step 1e-6 in m_i / max(1, |m_i|)), measured <= 7e-10.
-TEST_P(MomentSystemSuite, CovarianceRhsIsTheLyapunovOperator) {
+TEST_P(StochasticProblemSuite, CovarianceRhsIsTheLyapunovOperator) {
   const Ocp& o = ocp();
-  if (!o.has_moments()) GTEST_SKIP() << "deterministic OCP";
   const int nx = o.nx(), nz = o.nz(), nw = o.nw_max();
   for (const SamplePoint& p : points(5005)) {
     const auto f = [&](const Eigen::VectorXd& m) {
@@ -283,9 +294,8 @@ TEST_P(MomentSystemSuite, CovarianceRhsIsTheLyapunovOperator) {
 // At P = 0 the covariance equation is the dispersion alone: P' = G G^T exactly
 // (for the column dispersion G G^T is a dense rank-one matrix, so the whole
 // packed triangle is checked, and the diffusion term is not swamped by A P).
-TEST_P(MomentSystemSuite, CovarianceRhsAtZeroCovarianceIsTheDiffusion) {
+TEST_P(StochasticProblemSuite, CovarianceRhsAtZeroCovarianceIsTheDiffusion) {
   const Ocp& o = ocp();
-  if (!o.has_moments()) GTEST_SKIP() << "deterministic OCP";
   const int nx = o.nx(), nz = o.nz(), nw = o.nw_max();
   for (const SamplePoint& p : points(6006)) {
     Eigen::VectorXd z = p.z;
@@ -307,9 +317,8 @@ TEST_P(MomentSystemSuite, CovarianceRhsAtZeroCovarianceIsTheDiffusion) {
 
 // P stays symmetric positive semi-definite along CVODES trajectories under
 // several seeded piecewise-constant admissible controls over the problem's tf.
-TEST_P(MomentSystemSuite, CovarianceStaysPositiveSemidefiniteAlongTrajectories) {
+TEST_P(StochasticProblemSuite, CovarianceStaysPositiveSemidefiniteAlongTrajectories) {
   const Ocp& o = ocp();
-  if (!o.has_moments()) GTEST_SKIP() << "deterministic OCP";
   const int nx = o.nx();
   const double tf = o.data().tf.value;
   std::mt19937 rng(7007);
@@ -371,6 +380,15 @@ TEST_P(MomentSystemSuite, StateLayoutAndInitialState) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AllProblems, MomentSystemSuite, ::testing::ValuesIn(registered_names()),
+                         [](const ::testing::TestParamInfo<std::string>& info) {
+                           return info.param;
+                         });
+INSTANTIATE_TEST_SUITE_P(
+    StochasticProblems, StochasticProblemSuite,
+    ::testing::ValuesIn(names_where([](const Ocp& o) { return o.has_moments(); })),
+    [](const ::testing::TestParamInfo<std::string>& info) { return info.param; });
+INSTANTIATE_TEST_SUITE_P(ConstrainedProblems, ConstrainedProblemSuite,
+                         ::testing::ValuesIn(names_where([](const Ocp& o) { return o.nc() > 0; })),
                          [](const ::testing::TestParamInfo<std::string>& info) {
                            return info.param;
                          });
