@@ -50,6 +50,39 @@ std::pair<ControlLaw, double> read_control_file(const std::string& path, const O
   return {law, tf};
 }
 
+// The Monte Carlo options shared by `simulate` and `mc`.
+struct MonteCarloArgs {
+  long samples = 0;
+  long long seed = 1;  // signed, so that a negative seed is an error rather than a wrap-around
+  int threads = 1, steps = 10000, outputs = 201;
+};
+
+void add_monte_carlo_options(CLI::App* cmd, MonteCarloArgs& a, bool samples_required) {
+  auto* samples =
+      cmd->add_option("--samples", a.samples,
+                      samples_required ? "Monte Carlo samples" : "Monte Carlo samples (0: none)");
+  if (samples_required) samples->required();
+  cmd->add_option("--seed", a.seed, "Monte Carlo seed (same seed, same numbers, any --threads)");
+  cmd->add_option("--threads", a.threads, "Monte Carlo threads");
+  cmd->add_option("--steps", a.steps, "Euler-Maruyama steps on [0, tf]");
+  cmd->add_option("--outputs", a.outputs, "output times / moment snapshots (uniform in t)");
+}
+
+// Validated before anything is computed or written; `samples` = 0 means no Monte Carlo.
+MonteCarloOptions monte_carlo_options(const MonteCarloArgs& a) {
+  if (a.samples < 0) throw InputError("--samples must not be negative");
+  if (a.seed < 0) throw InputError("--seed must not be negative");
+  MonteCarloOptions options;
+  options.samples = a.samples == 0 ? 2 : a.samples;  // validate the rest even without sampling
+  options.seed = static_cast<std::uint64_t>(a.seed);
+  options.threads = a.threads;
+  options.steps = a.steps;
+  options.outputs = a.outputs;
+  validate(options);
+  options.samples = a.samples;
+  return options;
+}
+
 }  // namespace
 
 Action add_problems_command(CLI::App& app) {
@@ -77,9 +110,7 @@ Action add_problems_command(CLI::App& app) {
 Action add_simulate_command(CLI::App& app) {
   struct Args {
     std::string config, control, out;
-    long samples = 0;
-    long long seed = 1;
-    int threads = 1, steps = 10000, outputs = 201;
+    MonteCarloArgs mc;
     std::vector<std::string> overrides;
   };
   auto a = std::make_shared<Args>();
@@ -87,37 +118,21 @@ Action add_simulate_command(CLI::App& app) {
       "simulate", "integrate the SL moments under a control file, optionally with Monte Carlo");
   cmd->add_option("config", a->config, "built-in problem name or TOML file")->required();
   cmd->add_option("--control", a->control, "CSV with header t,<control names>")->required();
-  cmd->add_option("--samples", a->samples, "Monte Carlo samples (0: none)");
-  cmd->add_option("--seed", a->seed, "Monte Carlo seed");
-  cmd->add_option("--threads", a->threads, "Monte Carlo threads");
-  cmd->add_option("--steps", a->steps, "Euler-Maruyama steps on [0, tf]");
-  cmd->add_option("--outputs", a->outputs, "output times (uniform in t)");
+  add_monte_carlo_options(cmd, a->mc, /*samples_required=*/false);
   cmd->add_option("--set", a->overrides, "override a config key: key=value");
   cmd->add_option("--out", a->out, "output directory")->required();
   return [a] {
     // Everything is validated before the output directory is touched.
-    if (a->samples < 0) throw InputError("--samples must not be negative");
-    if (a->seed < 0) throw InputError("--seed must not be negative");
-    if (a->samples == 1) throw InputError("--samples must be at least 2");
-    if (a->threads < 1) throw InputError("--threads must be at least 1");
-    if (a->outputs < 2) throw InputError("--outputs must be at least 2");
-    if (a->steps < 1 || a->steps % (a->outputs - 1) != 0)
-      throw InputError("--steps must be a positive multiple of --outputs minus 1");
+    const MonteCarloOptions options = monte_carlo_options(a->mc);
     ProblemInstance problem = load_problem(a->config, a->overrides);
     const Ocp& ocp = *problem.ocp;
     auto [law, tf] = read_control_file(a->control, ocp);
 
     CvodesIntegrator integrator(problem.ocp, IntegratorOptions{});
     const Trajectory sl =
-        integrator.integrate(ocp.initial_state(), tf, law, uniform_grid(a->outputs));
+        integrator.integrate(ocp.initial_state(), tf, law, uniform_grid(options.outputs));
     std::string mc_json_text, mc_errors_text;
-    if (a->samples > 0) {
-      MonteCarloOptions options;
-      options.samples = a->samples;
-      options.seed = static_cast<std::uint64_t>(a->seed);
-      options.threads = a->threads;
-      options.steps = a->steps;
-      options.outputs = a->outputs;
+    if (options.samples > 0) {
       const MonteCarloResult mc = run_monte_carlo(ocp, tf, law, options);
       const MomentErrors errors = compare_moments(ocp, mc, sl);
       nlohmann::json j = mc_json(ocp, mc, errors, sl);
@@ -131,12 +146,12 @@ Action add_simulate_command(CLI::App& app) {
         std::printf("%-8s %12.5g  %12.5g +- %.2g\n", ocp.data().state_names[i].c_str(), sl_std(i),
                     mc.final_std(i), mc.final_std_ci(i));
       std::printf("max relative error of the SL mean %.3g, covariance %.3g (%ld samples, %.2f s)\n",
-                  errors.max_rel_err_mean, errors.max_rel_err_cov, a->samples, mc.wall_s);
+                  errors.max_rel_err_mean, errors.max_rel_err_cov, options.samples, mc.wall_s);
     }
     ensure_directory(a->out);
     const std::filesystem::path dir(a->out);
     write_file_atomically((dir / "trajectory.csv").string(), trajectory_csv(ocp, sl));
-    if (a->samples > 0) {
+    if (options.samples > 0) {
       write_file_atomically((dir / "mc.json").string(), mc_json_text);
       write_file_atomically((dir / "mc_errors.csv").string(), mc_errors_text);
     }
@@ -246,42 +261,27 @@ Action add_solve_command(CLI::App& app) {
 Action add_mc_command(CLI::App& app) {
   struct Args {
     std::string solution, out;
-    long samples = 1000;
-    long long seed = 1;
-    int threads = 1, steps = 10000, outputs = 201;
+    MonteCarloArgs mc;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("mc", "Monte Carlo of a solution's control law on the true SDE");
   cmd->add_option("solution", a->solution, "solution.json")->required();
-  cmd->add_option("--samples", a->samples, "samples")->required();
-  cmd->add_option("--seed", a->seed, "seed");
-  cmd->add_option("--threads", a->threads, "threads");
-  cmd->add_option("--steps", a->steps, "Euler-Maruyama steps on [0, tf]");
-  cmd->add_option("--outputs", a->outputs, "moment snapshots (uniform in t)");
+  add_monte_carlo_options(cmd, a->mc, /*samples_required=*/true);
   cmd->add_option("--out", a->out, "output directory")->required();
   return [a] {
-    if (a->samples < 2) throw InputError("--samples must be at least 2");
-    if (a->seed < 0) throw InputError("--seed must not be negative");
-    if (a->threads < 1) throw InputError("--threads must be at least 1");
-    if (a->outputs < 2 || a->steps < 1 || a->steps % (a->outputs - 1) != 0)
-      throw InputError("--steps must be a positive multiple of --outputs minus 1");
+    const MonteCarloOptions options = monte_carlo_options(a->mc);
+    if (options.samples == 0) throw InputError("--samples must be at least 2");
     const StoredSolution stored = read_solution(a->solution);
     ProblemInstance problem = load_problem_from_toml(stored.config_toml, a->solution);
     const Ocp& ocp = *problem.ocp;
     if (stored.law.nu() != ocp.nu()) throw InputError(a->solution + ": control dimension differs");
-    MonteCarloOptions options;
-    options.samples = a->samples;
-    options.seed = static_cast<std::uint64_t>(a->seed);
-    options.threads = a->threads;
-    options.steps = a->steps;
-    options.outputs = a->outputs;
     const MonteCarloResult mc = run_monte_carlo(ocp, stored.tf, stored.law, options);
     IntegratorOptions iopt;
     iopt.rtol = 1e-10;
     iopt.atol = 1e-10;
     CvodesIntegrator integrator(problem.ocp, iopt);
-    const Trajectory sl =
-        integrator.integrate(ocp.initial_state(), stored.tf, stored.law, uniform_grid(a->outputs));
+    const Trajectory sl = integrator.integrate(ocp.initial_state(), stored.tf, stored.law,
+                                               uniform_grid(options.outputs));
     const MomentErrors errors = compare_moments(ocp, mc, sl);
     nlohmann::json j = mc_json(ocp, mc, errors, sl);
     j["solution"] = a->solution;

@@ -1,6 +1,7 @@
 #include "integrators/cvodes_integrator.hpp"
 
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 
 #include "core/errors.hpp"
@@ -236,7 +237,9 @@ Trajectory CvodesIntegrator::integrate(const Eigen::VectorXd& z0, double tf, con
     const int flag = CVode(mem, target, y.get(), &reached, CV_NORMAL);
     if (flag < 0) {
       std::ostringstream msg;
-      msg << "CVODES failed at t = " << reached * tf << " s: " << CVodeGetReturnFlagName(flag);
+      char* flag_name = CVodeGetReturnFlagName(flag);  // malloc'ed by SUNDIALS: ours to free
+      msg << "CVODES failed at t = " << reached * tf << " s: " << flag_name;
+      std::free(flag_name);
       if (std::isfinite(data.nonfinite_at))
         msg << " (the right-hand side is not finite at t = " << data.nonfinite_at * tf << " s)";
       else if (!data.cvodes_message.empty())

@@ -130,12 +130,17 @@ void simulate_sample(const Ocp& ocp, const SamplePlan p, SampleStream& rng, doub
 
 }  // namespace
 
-MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& law,
-                                 const MonteCarloOptions& options) {
+void validate(const MonteCarloOptions& options) {
   if (options.samples < 2) throw InputError("--samples must be at least 2");
   if (options.threads < 1) throw InputError("--threads must be at least 1");
-  if (options.outputs < 2 || options.steps < 1 || options.steps % (options.outputs - 1) != 0)
-    throw InputError("Monte Carlo: steps must be a positive multiple of outputs - 1");
+  if (options.outputs < 2) throw InputError("--outputs must be at least 2");
+  if (options.steps < 1 || options.steps % (options.outputs - 1) != 0)
+    throw InputError("--steps must be a positive multiple of --outputs minus 1");
+}
+
+MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& law,
+                                 const MonteCarloOptions& options) {
+  validate(options);
   if (!(tf > 0.0)) throw InputError("Monte Carlo: final time must be positive");
   law.validate();
   const auto start = std::chrono::steady_clock::now();

@@ -47,6 +47,9 @@ struct MonteCarloResult {
 MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& law,
                                  const MonteCarloOptions& options);
 
+// The option checks of run_monte_carlo, for callers that validate before any work.
+void validate(const MonteCarloOptions& options);
+
 // Relative errors of the SL moments against Monte Carlo over time (paper Fig. 5):
 // |m_SL - m_MC| / |m_MC| and |P_SL - P_MC|_F / |P_MC|_F at each snapshot.
 struct MomentErrors {
