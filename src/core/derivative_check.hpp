@@ -2,7 +2,7 @@
 // Central finite differences against an analytic (AD) Jacobian — the check
 // every derivative test uses (after Ceres' gradient_checker). The step for
 // x_j is h_j = step * max(1, |x_j|); the error of entry (i, j) is
-// |J_ij - FD_ij| / max(1, |FD_ij|, |J_ij|) scaled by `scale_i` when given, and
+// |J_ij - FD_ij| / max(1, |FD_ij|, |J_ij|) (callers scale their variables), and
 // the report names the worst entry.
 #include <Eigen/Dense>
 #include <algorithm>

@@ -243,9 +243,11 @@ Trajectory CvodesIntegrator::integrate(const Eigen::VectorXd& z0, double tf, con
       if (std::isfinite(data.nonfinite_at))
         msg << " (the right-hand side is not finite at t = " << data.nonfinite_at * tf << " s)";
       else if (!data.cvodes_message.empty())
-        msg << " (" << data.cvodes_message << ")";
+        msg << " (CVODES, in normalised time s = t/tf: " << data.cvodes_message << ")";
       throw SolverError(msg.str());
     }
+    // A non-finite right-hand side that CVODES recovered from is not the cause of a later failure.
+    data.nonfinite_at = std::nan("");
     if (Ns > 0) CVodeGetSens(mem, &reached, yS.get());
     s_now = target;
   };

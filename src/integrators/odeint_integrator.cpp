@@ -12,6 +12,10 @@ Trajectory integrate_odeint(const Ocp& ocp, const Eigen::VectorXd& z0, double tf
   namespace odeint = boost::numeric::odeint;
   using State = std::vector<double>;
   law.validate();
+  if (output_s.empty()) throw InputError("no output times");
+  for (std::size_t i = 0; i < output_s.size(); ++i)
+    if (output_s[i] < 0.0 || output_s[i] > 1.0 + 1e-12 || (i > 0 && output_s[i] < output_s[i - 1]))
+      throw InputError("output times must be non-decreasing within [0, tf]");
   const int n = ocp.nz();
   const std::vector<double> params(law.values.data(), law.values.data() + law.values.size());
   std::vector<double> u(ocp.nu());
