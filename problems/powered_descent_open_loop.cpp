@@ -13,6 +13,9 @@ PoweredDescentOpenLoop::PoweredDescentOpenLoop(const Config& config) {
   data_.path_constraint_names = {"thrust_min", "thrust_max"};
   data_.u_lower = Eigen::VectorXd::Constant(nu, -p_.umax);
   data_.u_upper = Eigen::VectorXd::Constant(nu, p_.umax);
+  // A reading of the paper's Problem 5 (issue: direct methods): thrust never
+  // pointing down, which turns the minimum-time landing into a Min-Max thrust.
+  if (config.boolean("thrust_up_only")) data_.u_lower(1) = 0.0;
   data_.u_guess.resize(nu);
   data_.u_guess << 0.0, 0.5 * (p_.umin + p_.umax);
 }

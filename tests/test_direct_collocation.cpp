@@ -121,3 +121,22 @@ TEST(DirectCollocation, OpenLoopPoweredDescentAtACoarseGrid) {
 
 }  // namespace
 }  // namespace statlin
+
+namespace statlin {
+namespace {
+
+// The u_z >= 0 reading: a box bound that the solution respects and that costs
+// flight time against the unconstrained minimum-time landing.
+TEST(DirectCollocation, ThrustUpOnlyReadingIsABoxBound) {
+  const auto free_thrust = load_problem("powered_descent_open_loop", {});
+  const auto up_only = load_problem("powered_descent_open_loop", {"thrust_up_only=true"});
+  const DirectSolution a = solve(free_thrust, 30, Scheme::trapezoidal);
+  const DirectSolution b = solve(up_only, 30, Scheme::trapezoidal);
+  ASSERT_TRUE(a.summary.converged && b.summary.converged);
+  EXPECT_LT(a.u.row(1).minCoeff(), -0.1);  // the free optimum thrusts downwards first
+  EXPECT_GE(b.u.row(1).minCoeff(), -1e-8);
+  EXPECT_GT(b.tf, a.tf + 0.2);
+}
+
+}  // namespace
+}  // namespace statlin
