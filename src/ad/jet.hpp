@@ -233,6 +233,18 @@ void seed(const T* x, int count, int offset, J* out) {
     out[i].v[offset + i] = T(1.0);
   }
 }
+// x_i as an independent variable of a second-order Jet<Jet<T, N>, M>: direction
+// `offset + i` on both levels, so that out.v[r].v[c] is the (r, c) second derivative.
+template <class J, class T>
+void seed_twice(const T* x, int count, int offset, J* out) {
+  using Inner = decltype(out->a);
+  for (int i = 0; i < count; ++i) {
+    out[i] = J(Inner(x[i]));
+    out[i].a.v[offset + i] = T(1.0);
+    out[i].v[offset + i].a = T(1.0);
+  }
+}
+
 // x_i as constants (no derivative).
 template <class J, class T>
 void constant(const T* x, int count, J* out) {

@@ -110,16 +110,8 @@ class OcpModel final : public Ocp {
     using Inner = ad::Jet<double, N>;
     using Outer = ad::Jet<Inner, N>;
     Outer zj[NZ], uj[NU];
-    for (int i = 0; i < NZ; ++i) {
-      zj[i] = Outer(Inner(z[i]));
-      zj[i].a.v[i] = 1.0;
-      zj[i].v[i].a = 1.0;
-    }
-    for (int i = 0; i < NU; ++i) {
-      uj[i] = Outer(Inner(u[i]));
-      uj[i].a.v[NZ + i] = 1.0;
-      uj[i].v[NZ + i].a = 1.0;
-    }
+    ad::seed_twice(z, NZ, 0, zj);
+    ad::seed_twice(u, NU, NZ, uj);
     const Outer phi = node_lagrangian(zj, uj, a, mu);
     Eigen::Map<Eigen::Matrix<double, N, N>> Hm(H);
     for (int r = 0; r < N; ++r)
@@ -133,11 +125,7 @@ class OcpModel final : public Ocp {
     using Inner = ad::Jet<double, NZ>;
     using Outer = ad::Jet<Inner, NZ>;
     Outer zj[NZ];
-    for (int i = 0; i < NZ; ++i) {
-      zj[i] = Outer(Inner(z[i]));
-      zj[i].a.v[i] = 1.0;
-      zj[i].v[i].a = 1.0;
-    }
+    ad::seed_twice(z, NZ, 0, zj);
     const Outer phi = system_.terminal_cost(zj);
     for (int r = 0; r < NZ; ++r)
       for (int col = 0; col < NZ; ++col) H[r + col * NZ] = phi.v[r].v[col];
@@ -282,16 +270,8 @@ class OcpModel final : public Ocp {
     using Inner = ad::Jet<double, N>;
     using Outer = ad::Jet<Inner, N>;
     Outer zj[NZ], uj[NU], c[std::max(NC, 1)];
-    for (int i = 0; i < NZ; ++i) {
-      zj[i] = Outer(Inner(z[i]));
-      zj[i].a.v[i] = 1.0;
-      zj[i].v[i].a = 1.0;
-    }
-    for (int i = 0; i < NU; ++i) {
-      uj[i] = Outer(Inner(u[i]));
-      uj[i].a.v[NZ + i] = 1.0;
-      uj[i].v[NZ + i].a = 1.0;
-    }
+    ad::seed_twice(z, NZ, 0, zj);
+    ad::seed_twice(u, NU, NZ, uj);
     system_.path_constraints(zj, uj, c);
     Eigen::Matrix<double, N, N> H = Eigen::Matrix<double, N, N>::Zero();
     for (int k = 0; k < NC; ++k)
