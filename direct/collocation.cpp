@@ -134,14 +134,16 @@ class CollocationNlp final : public NlpProblem {
 
   void constraints(const double* x, double* g) override {
     const double T = tf(x);
-    std::vector<Eigen::VectorXd> F(points_, Eigen::VectorXd(nz_));
-    for (int p = 0; p < points_; ++p) ocp_->rhs(zp(x, p), up(x, p), F[p].data());
+    for (int p = 0; p < points_; ++p) {
+      scratch_[p].F.resize(nz_);
+      ocp_->rhs(zp(x, p), up(x, p), scratch_[p].F.data());
+    }
     for (int d = 0; d < static_cast<int>(defects_.size()); ++d) {
       Eigen::Map<Eigen::VectorXd> gd(g + d * nz_, nz_);
       gd.setZero();
       for (auto [p, c] : defects_[d].linear)
         gd += c * Eigen::Map<const Eigen::VectorXd>(zp(x, p), nz_);
-      for (auto [p, beta] : defects_[d].rhs) gd -= (T * beta) * F[p];
+      for (auto [p, beta] : defects_[d].rhs) gd -= (T * beta) * scratch_[p].F;
     }
     double* gc = g + num_defect_rows();
     for (std::size_t q = 0; q < constrained_points_.size(); ++q) {

@@ -171,8 +171,8 @@ std::string status_name(Ipopt::ApplicationReturnStatus s) {
 
 std::string NlpSummary::report() const {
   std::ostringstream s;
-  s << "IPOPT: " << termination << " after " << iterations << " iterations, " << wall_s << " s ("
-    << function_eval_s << " s in function and derivative evaluation)\n"
+  s << solver << ": " << termination << " after " << iterations << " iterations, " << wall_s
+    << " s (" << function_eval_s << " s in function and derivative evaluation)\n"
     << "  objective " << objective << ", constraint violation " << constraint_violation
     << ", dual infeasibility " << dual_infeasibility;
   return s.str();

@@ -32,16 +32,10 @@ class OcpModel final : public Ocp {
 
   void rhs_derivatives(const double* z, const double* u, double* dz, double* Fz,
                        double* Fu) const override {
-    using J = ad::Jet<double, NZ + NU>;
-    J zj[NZ], uj[NU], fj[NZ];
-    ad::seed(z, NZ, 0, zj);
-    ad::seed(u, NU, NZ, uj);
+    First zj[NZ], uj[NU], fj[NZ];
+    seed_first(z, u, zj, uj);
     system_.F(zj, uj, fj);
-    for (int i = 0; i < NZ; ++i) {
-      dz[i] = fj[i].a;
-      for (int j = 0; j < NZ; ++j) Fz[i + j * NZ] = fj[i].v[j];
-      for (int j = 0; j < NU; ++j) Fu[i + j * NZ] = fj[i].v[NZ + j];
-    }
+    split(fj, NZ, dz, Fz, Fu);
   }
 
   double running_cost(const double* z, const double* u) const override {
@@ -51,13 +45,11 @@ class OcpModel final : public Ocp {
 
   void running_cost_gradient(const double* z, const double* u, double* lz,
                              double* lu) const override {
-    using J = ad::Jet<double, NZ + NU>;
-    J zj[NZ], uj[NU];
-    ad::seed(z, NZ, 0, zj);
-    ad::seed(u, NU, NZ, uj);
-    const J l = system_.running_cost(zj, uj);
-    for (int j = 0; j < NZ; ++j) lz[j] = l.v[j];
-    for (int j = 0; j < NU; ++j) lu[j] = l.v[NZ + j];
+    First zj[NZ], uj[NU];
+    seed_first(z, u, zj, uj);
+    const First l = system_.running_cost(zj, uj);
+    double value;
+    split(&l, 1, &value, lz, lu);
   }
 
   void terminal_cost_gradient(const double* z, double* phi_z) const override {
@@ -75,16 +67,10 @@ class OcpModel final : public Ocp {
   void path_constraint_derivatives(const double* z, const double* u, double* c, double* cz,
                                    double* cu) const override {
     if constexpr (NC > 0) {
-      using J = ad::Jet<double, NZ + NU>;
-      J zj[NZ], uj[NU], cj[NC];
-      ad::seed(z, NZ, 0, zj);
-      ad::seed(u, NU, NZ, uj);
+      First zj[NZ], uj[NU], cj[NC];
+      seed_first(z, u, zj, uj);
       system_.path_constraints(zj, uj, cj);
-      for (int i = 0; i < NC; ++i) {
-        c[i] = cj[i].a;
-        for (int j = 0; j < NZ; ++j) cz[i + j * NC] = cj[i].v[j];
-        for (int j = 0; j < NU; ++j) cu[i + j * NC] = cj[i].v[NZ + j];
-      }
+      split(cj, NC, c, cz, cu);
     } else {
       (void)z, (void)u, (void)c, (void)cz, (void)cu;
     }
@@ -156,6 +142,21 @@ class OcpModel final : public Ocp {
   }
 
  private:
+  // First derivatives in all of (z, u): z in directions 0..NZ-1, u after them.
+  using First = ad::Jet<double, NZ + NU>;
+  static void seed_first(const double* z, const double* u, First* zj, First* uj) {
+    ad::seed(z, NZ, 0, zj);
+    ad::seed(u, NU, NZ, uj);
+  }
+  // Values y (m) and the column-major Jacobians y_z (m x NZ), y_u (m x NU).
+  static void split(const First* y, int m, double* value, double* y_z, double* y_u) {
+    for (int i = 0; i < m; ++i) {
+      value[i] = y[i].a;
+      for (int j = 0; j < NZ; ++j) y_z[i + j * m] = y[i].v[j];
+      for (int j = 0; j < NU; ++j) y_u[i + j * m] = y[i].v[NZ + j];
+    }
+  }
+
   // The node Lagrangian of a moment system, written with the symmetric matrix S
   // of the covariance multipliers (S_ii = mu_P,ii, S_ij = mu_P,ij / 2) so that
   // sum_{i<=j} mu_P,ij (A P + P A^T + G G^T)_ij = 2 sum_ik A_ik (S P)_ik + tr(S G G^T):
