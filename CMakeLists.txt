@@ -57,6 +57,7 @@ add_library(statlin_core
   src/io/atomic_file.cpp
   src/io/csv.cpp
   src/io/outputs.cpp
+  src/diagnostics/accessibility.cpp
 )
 target_include_directories(statlin_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${SUNDIALS_INCLUDE}
   PRIVATE ${TOMLPP_INCLUDE})
@@ -88,7 +89,7 @@ target_link_libraries(statlin_direct PUBLIC statlin_core PkgConfig::IPOPT
   PRIVATE NLopt::nlopt statlin_warnings)
 
 # ---- command line ----------------------------------------------------------------
-add_executable(statlin src/cli/main.cpp src/cli/commands.cpp)
+add_executable(statlin src/cli/main.cpp src/cli/commands.cpp src/cli/accessibility_command.cpp)
 target_link_libraries(statlin PRIVATE statlin_problems statlin_direct CLI11::CLI11 statlin_warnings)
 
 if(STATLIN_BUILD_TESTS)

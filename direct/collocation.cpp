@@ -8,6 +8,7 @@
 
 #include "core/errors.hpp"
 #include "integrators/cvodes_integrator.hpp"
+#include "moments/packing.hpp"
 
 namespace statlin {
 
@@ -94,6 +95,11 @@ class CollocationNlp final : public NlpProblem {
       double* l = xl + p * nw_;
       double* u = xu + p * nw_;
       for (int i = 0; i < nz_; ++i) l[i] = -inf, u[i] = inf;
+      // Variances cannot be negative. Every exact P satisfies this, so the
+      // continuous problem is unchanged; without it the NLP lowers tr(Q P) by
+      // gains for which the scheme's P (not the true one) goes indefinite.
+      if (ocp_->has_moments())
+        for (int i = 0; i < ocp_->nx(); ++i) l[ocp_->nx() + packed_index(i, i, ocp_->nx())] = 0.0;
       for (int i = 0; i < nu_; ++i) l[nz_ + i] = d.u_lower(i), u[nz_ + i] = d.u_upper(i);
     }
     for (int i = 0; i < nz_; ++i) xl[i] = xu[i] = z0(i);

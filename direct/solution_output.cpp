@@ -116,8 +116,9 @@ nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& sol,
   for (int k = 0; k < N; ++k) t[k] = sol.s[k] * sol.tf;
   j["t"] = t;
   json u = json::array(), z = json::array(), lam = json::array();
+  const Eigen::MatrixXd u_exported = ocp.export_controls(sol.z, sol.u);
   for (int k = 0; k < N; ++k) {
-    u.push_back(to_json_array(sol.u.col(k)));
+    u.push_back(to_json_array(u_exported.col(k)));
     z.push_back(to_json_array(sol.z.col(k)));
     lam.push_back(to_json_array(sol.costate.col(k)));
   }
@@ -137,7 +138,7 @@ std::string solution_trajectory_csv(const Ocp& ocp, const DirectSolution& sol) {
   t.tf = sol.tf;
   t.s = sol.s;
   t.z = sol.z;
-  t.u = sol.u;
+  t.u = ocp.export_controls(sol.z, sol.u);
   return trajectory_csv(ocp, t);
 }
 

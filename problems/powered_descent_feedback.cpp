@@ -13,14 +13,22 @@ PoweredDescentFeedback<saturation>::PoweredDescentFeedback(const Config& config)
   data_.name = config.string("problem");
   p_ = powered_descent::read_parameters(config, data_);
   gain_penalty_ = positive_from_config(config, "gain_penalty", true);
+  const std::string form = config.string("feedback_form");
+  if (form != "deviation" && form != "absolute")
+    throw InputError("config key 'feedback_form' must be \"deviation\" or \"absolute\", got \"" +
+                     form + "\"");
+  deviation_ = form == "deviation";
   if constexpr (saturation == Saturation::smooth) {
     eps_ = positive_from_config(config, "eps");
   } else {
     p_level_ = config.number("p");
     if (!(p_level_ > 0.0 && p_level_ < 1.0)) throw InputError("config key 'p' must lie in (0, 1)");
+    // Below 1/2 the margin k sqrt(v) is negative and the squared form of the
+    // constraint would no longer be equivalent to it.
+    if (p_level_ < 0.5) throw InputError("config key 'p' must be at least 0.5 (p < 0.5 allows a negative margin)");
     quantile_ = normal_quantile(p_level_);
     barrier_ = positive_from_config(config, "barrier", true);
-    data_.path_constraint_names = {"chance_max", "chance_min"};
+    data_.path_constraint_names = {"mean_below_max", "mean_above_min", "chance_max", "chance_min"};
   }
   data_.control_names = {"rho",   "theta", "Kn_y", "Kn_z",  "Kn_vy",
                          "Kn_vz", "Kd_y",  "Kd_z", "Kd_vy", "Kd_vz"};
@@ -28,6 +36,16 @@ PoweredDescentFeedback<saturation>::PoweredDescentFeedback(const Config& config)
   const double inf = std::numeric_limits<double>::infinity();
   data_.u_lower = Eigen::VectorXd::Constant(nu, -inf);
   data_.u_upper = Eigen::VectorXd::Constant(nu, inf);
+  if constexpr (saturation == Saturation::smooth) {
+    // Beyond a margin outside [umin, umax] the smooth saturation is flat (slope
+    // ~ eps^2 / margin^2), so a mean command there carries no information and
+    // no gradient: IPOPT drifted into s ~ 1e3 and the norm gains froze at 0.
+    const double margin = positive_from_config(config, "command_margin", true);
+    if (deviation_) data_.u_lower(0) = p_.umin - margin, data_.u_upper(0) = p_.umax + margin;
+  }
+  const double gain_max = config.number("gain_max");
+  if (!(gain_max >= 0.0)) throw InputError("config key 'gain_max' must be non-negative (or inf)");
+  for (int i = 2; i < nu; ++i) data_.u_lower(i) = -gain_max, data_.u_upper(i) = gain_max;
   data_.u_guess = Eigen::VectorXd::Zero(nu);
   data_.u_guess(0) = 0.5 * (p_.umin + p_.umax);
   data_.u_guess(1) = M_PI / 2;  // thrust pointing up

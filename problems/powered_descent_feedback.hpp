@@ -10,6 +10,16 @@
 //                       limits are chance constraints at level p on (m, P).
 // In both, the true SDE applies the exact saturation (the paper's remark after
 // Problem 8), so `sde_drift` clamps the norm to [umin, umax].
+//
+// Two parametrisations of the same law (config key `feedback_form`):
+//   absolute   nu = (rho, theta, Kn, Kd) as printed;
+//   deviation  nu = (s, a, Kn, Kd) with s = rho + Kn.mbar, a = theta + Kd.mbar the
+//              commands at the mean, u_FB(x) = (s + Kn.(xbar - mbar)) (cos, sin)(a + Kd.(xbar - mbar)).
+// The solver works in the deviation form (the default): in the absolute form rho
+// nearly cancels Kn.mbar (mbar_z = 4000 m, so a gain step of 1e-3 /m moves the
+// thrust by 4 T), which left IPOPT with a badly conditioned Newton system. Files
+// always carry the absolute form (DESIGN.md §4): `export_control` / `import_control`
+// convert at the mean, and `sde_drift`, `control_norm` take the absolute form.
 #include <cmath>
 
 #include "powered_descent.hpp"
@@ -24,7 +34,10 @@ struct PoweredDescentFeedback {
   static constexpr int nx = powered_descent::nx;
   static constexpr int nu = 10;
   static constexpr int nw_max = powered_descent::nw_max;
-  static constexpr int nc = saturation == Saturation::none ? 2 : 0;
+  // Problem 8, per bound: the mean command inside the bound, and the squared
+  // margin (umax - s)^2 >= k^2 Kn Pbar Kn^T. Squared because sqrt(Kn Pbar Kn^T)
+  // has no derivative at Kn = 0, where every solve starts.
+  static constexpr int nc = saturation == Saturation::none ? 4 : 0;
   static constexpr bool stochastic = true;
 
   explicit PoweredDescentFeedback(const Config& config);
@@ -56,6 +69,20 @@ struct PoweredDescentFeedback {
     const T a = angle_command(x, nu);
     powered_descent::dynamics(p_, x, n * cos(a), n * sin(a), n, dx);
   }
+  // f with the feedback taken about xref (the mean, held constant when A = D_x f
+  // is formed): the law the moment system linearises.
+  template <class T>
+  void f_about(const T* x, const T* xref, const T* nu, T* dx) const {
+    if (!deviation_) return f(x, nu, dx);
+    using std::cos;
+    using std::sin;
+    T dev[4];
+    for (int i = 0; i < 4; ++i) dev[i] = x[i] - xref[i];
+    const T s = norm_command(dev, nu);
+    const T n = saturation == Saturation::smooth ? smooth_saturation(s, p_.umin, p_.umax, eps_) : s;
+    const T a = angle_command(dev, nu);
+    powered_descent::dynamics(p_, x, n * cos(a), n * sin(a), n, dx);
+  }
   template <class T>
   void G(const T* x, const T*, T* g) const {
     powered_descent::dispersion(p_, x, g);
@@ -78,20 +105,21 @@ struct PoweredDescentFeedback {
   T terminal_cost(const T* x) const {
     return powered_descent::terminal_cost(x);
   }
-  // Problem 8: umax - (rho + Kn.mbar) >= k sqrt(Kn Pbar Kn^T) and
-  // (rho + Kn.mbar) - umin >= k sqrt(Kn Pbar Kn^T), k = Psi^{-1}(p), Pbar the
-  // (r, v) block of P.
+  // Problem 8: umax - s >= k sqrt(Kn Pbar Kn^T) and s - umin >= k sqrt(Kn Pbar Kn^T),
+  // s = rho + Kn.mbar the mean command, k = Psi^{-1}(p) >= 0, Pbar the (r, v)
+  // block of P; as c = (umax - s, s - umin, (umax - s)^2 - k^2 v, (s - umin)^2 - k^2 v).
   template <class T>
   void path_constraints(const T* m, const T* P, const T* nu, T* c) const {
     if constexpr (nc > 0) {
-      using std::sqrt;
-      const T s = norm_command(m, nu);
+      const T s = deviation_ ? nu[0] : norm_command(m, nu);
       T var = T(0.0);
       for (int i = 0; i < 4; ++i)
         for (int j = 0; j < 4; ++j) var += nu[2 + i] * P[i * nx + j] * nu[2 + j];
-      const T margin = quantile_ * sqrt(var);
-      c[0] = p_.umax - s - margin;
-      c[1] = s - p_.umin - margin;
+      const T k2var = (quantile_ * quantile_) * var;
+      c[0] = p_.umax - s;
+      c[1] = s - p_.umin;
+      c[2] = c[0] * c[0] - k2var;
+      c[3] = c[1] * c[1] - k2var;
     } else {
       (void)m, (void)P, (void)nu, (void)c;
     }
@@ -103,11 +131,28 @@ struct PoweredDescentFeedback {
   }
   double control_norm(const double* m, const double* nu) const { return thrust_norm(m, nu); }
 
+  // nu (the solver's form) -> the absolute form, at the mean m; and back.
+  void export_control(const double* m, const double* nu, double* out) const {
+    convert(m, nu, out, deviation_ ? -1.0 : 0.0);
+  }
+  void import_control(const double* m, const double* nu, double* out) const {
+    convert(m, nu, out, deviation_ ? 1.0 : 0.0);
+  }
+
   const powered_descent::Parameters& parameters() const { return p_; }
   double eps() const { return eps_; }
   double chance_level() const { return p_level_; }
+  bool deviation_form() const { return deviation_; }
 
  private:
+  // rho = s + sign Kn.m, theta = a + sign Kd.m.
+  static void convert(const double* m, const double* nu, double* out, double sign) {
+    for (int i = 0; i < nu_count; ++i) out[i] = nu[i];
+    out[0] += sign * (nu[2] * m[0] + nu[3] * m[1] + nu[4] * m[2] + nu[5] * m[3]);
+    out[1] += sign * (nu[6] * m[0] + nu[7] * m[1] + nu[8] * m[2] + nu[9] * m[3]);
+  }
+  static constexpr int nu_count = 10;
+
   powered_descent::Parameters p_;
   ProblemData data_;
   double gain_penalty_ = 1.0;
@@ -115,6 +160,7 @@ struct PoweredDescentFeedback {
   double p_level_ = 0.99;  // chance level (Problem 8)
   double quantile_ = 0.0;  // Psi^{-1}(p)
   double barrier_ = 0.0;   // chance-barrier weight of the indirect method
+  bool deviation_ = true;  // feedback_form = "deviation"
 };
 
 using PoweredDescentSaturated = PoweredDescentFeedback<Saturation::smooth>;

@@ -16,6 +16,10 @@ PoweredDescentOpenLoop::PoweredDescentOpenLoop(const Config& config) {
   // A reading of the paper's Problem 5 (issue: direct methods): thrust never
   // pointing down, which turns the minimum-time landing into a Min-Max thrust.
   if (config.boolean("thrust_up_only")) data_.u_lower(1) = 0.0;
+  data_.control_maximisation.kind = ControlMaximisation::Kind::norm_bounded;
+  data_.control_maximisation.norm_min = p_.umin;
+  data_.control_maximisation.norm_max = p_.umax;
+  data_.control_maximisation.eps_b = eps_b_;
   data_.u_guess.resize(nu);
   data_.u_guess << 0.0, 0.5 * (p_.umin + p_.umax);
 }

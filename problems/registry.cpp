@@ -4,6 +4,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "accessibility_sampling.hpp"
 #include "core/errors.hpp"
 #include "default_configs.hpp"
 #include "double_integrator.hpp"
@@ -19,6 +20,14 @@ template <class Model>
 std::function<std::shared_ptr<const Ocp>(const Config&)> maker() {
   return [](const Config& config) { return make_ocp(Model(config)); };
 }
+template <class Model>
+std::function<AccessibilityProblem(const Config&)> accessibility_maker() {
+  return [](const Config& config) {
+    Model model(config);
+    AccessibilitySampling sampling = accessibility_sampling(model);
+    return AccessibilityProblem{make_field_family(std::move(model)), std::move(sampling)};
+  };
+}
 }  // namespace
 
 std::vector<ProblemEntry> problem_registry() {
@@ -30,25 +39,27 @@ std::vector<ProblemEntry> problem_registry() {
   return {
       {"powered_descent_open_loop", "paper Problem 5: open-loop thrust, umin <= |u| <= umax",
        default_config("powered_descent_open_loop"), with({"eps_b"}),
-       maker<PoweredDescentOpenLoop>()},
+       maker<PoweredDescentOpenLoop>(), accessibility_maker<PoweredDescentOpenLoop>()},
       {"powered_descent_saturated",
        "paper Problem 7: partial feedback nu in R^10 through a smooth saturation (eps)",
        default_config("powered_descent_saturated"), with({"eps", "gain_penalty"}),
-       maker<PoweredDescentSaturated>()},
+       maker<PoweredDescentSaturated>(), accessibility_maker<PoweredDescentSaturated>()},
       {"powered_descent_chance",
        "paper Problem 8: partial feedback nu in R^10 with chance constraints at level p",
        default_config("powered_descent_chance"), with({"p", "barrier", "gain_penalty"}),
-       maker<PoweredDescentChance>()},
+       maker<PoweredDescentChance>(), accessibility_maker<PoweredDescentChance>()},
       {"linear_oscillator",
        "damped oscillator with additive noise (SL is exact)",
        default_config("linear_oscillator"),
        {"sigma_scale", "Q_scale", "control_weight"},
-       maker<LinearOscillator>()},
+       maker<LinearOscillator>(),
+       accessibility_maker<LinearOscillator>()},
       {"double_integrator",
        "deterministic OCP x'' = u with a closed-form solution",
        default_config("double_integrator"),
        {"time_weight"},
-       maker<DoubleIntegrator>()},
+       maker<DoubleIntegrator>(),
+       accessibility_maker<DoubleIntegrator>()},
   };
 }
 
@@ -96,6 +107,16 @@ ProblemInstance load_problem(const std::string& config_argument,
   for (const auto& o : overrides) config.apply_override(o);
   auto ocp = entry.make(config);
   return {std::move(entry), std::move(config), std::move(ocp)};
+}
+
+ProblemInstance in_exported_form(const ProblemInstance& instance) {
+  if (!instance.config.has("feedback_form") ||
+      instance.config.string("feedback_form") == "absolute")
+    return instance;
+  Config config = instance.config;
+  config.apply_override("feedback_form=absolute");
+  auto ocp = instance.entry.make(config);
+  return {instance.entry, std::move(config), std::move(ocp)};
 }
 
 }  // namespace statlin

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "config/config.hpp"
+#include "diagnostics/accessibility.hpp"
 #include "ocp/ocp.hpp"
 
 namespace statlin {
@@ -17,6 +18,9 @@ struct ProblemEntry {
   std::string default_config;            // TOML text (problems/configs/<name>.toml)
   std::vector<std::string> continuable;  // scalar keys the continuation driver may follow
   std::function<std::shared_ptr<const Ocp>(const Config&)> make;
+  // The family {f(., u)} and its sampling for `statlin accessibility`: the
+  // runtime Ocp exposes only doubles, the test needs f with nested Jets.
+  std::function<AccessibilityProblem(const Config&)> accessibility;
 };
 
 std::vector<ProblemEntry> problem_registry();
@@ -38,5 +42,10 @@ ProblemInstance load_problem(const std::string& config_argument,
 // The same from TOML text (e.g. the effective config stored in a solution.json).
 ProblemInstance load_problem_from_toml(const std::string& text, const std::string& source,
                                        const std::vector<std::string>& overrides = {});
+
+// The same problem with the solver's control parametrisation equal to the
+// exported one (DESIGN.md §4), for integrating the SL under a control that
+// comes from a file: a control CSV or a solution.json.
+ProblemInstance in_exported_form(const ProblemInstance& instance);
 
 }  // namespace statlin

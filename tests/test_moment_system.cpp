@@ -27,6 +27,7 @@
 #include <random>
 
 #include "core/derivative_check.hpp"
+#include "core/errors.hpp"
 #include "integrators/control_law.hpp"
 #include "integrators/cvodes_integrator.hpp"
 #include "linear_oscillator.hpp"
@@ -255,11 +256,17 @@ TEST_P(ConstrainedProblemSuite, PathConstraintsAreFiniteAndTheirJacobiansMatch) 
 TEST_P(StochasticProblemSuite, CovarianceRhsIsTheLyapunovOperator) {
   const Ocp& o = ocp();
   const int nx = o.nx(), nz = o.nz(), nw = o.nw_max();
+  // A = D_x f at a fixed law: the FD Jacobian of the mean's rhs in the exported
+  // (absolute) form, where the law does not move with m. (In the deviation form
+  // of the feedback problems the law is taken about m itself.)
+  const ProblemInstance exported = in_exported_form(load_problem(GetParam(), {}));
   for (const SamplePoint& p : points(5005)) {
+    Eigen::VectorXd u_exported(o.nu());
+    o.export_control(p.z.data(), p.u.data(), u_exported.data());
     const auto f = [&](const Eigen::VectorXd& m) {
       Eigen::VectorXd z = p.z, out(nz);
       z.head(nx) = m;
-      o.rhs(z.data(), p.u.data(), out.data());
+      exported.ocp->rhs(z.data(), u_exported.data(), out.data());
       return Eigen::VectorXd(out.head(nx));
     };
     const Eigen::VectorXd m = p.z.head(nx);
@@ -413,16 +420,18 @@ TEST(Packing, RoundTripAndRowByRowOrder) {
   EXPECT_EQ(packed[14], 44.5);
 }
 
-// Paper Problem 8: c = (umax - (rho + Kn.mbar) - k sqrt(Kn Pbar Kn^T),
-//                      (rho + Kn.mbar) - umin - k sqrt(Kn Pbar Kn^T)), k = Psi^-1(p),
-// evaluated here with Eigen from the formula; k from tables, not from normal_quantile.
+// Paper Problem 8: umax - s >= k sqrt(Kn Pbar Kn^T), s - umin >= k sqrt(Kn Pbar Kn^T),
+// s = rho + Kn.mbar, k = Psi^-1(p), stored as (umax - s, s - umin, (umax - s)^2 - k^2 v,
+// (s - umin)^2 - k^2 v); evaluated here with Eigen from the formula in the
+// absolute form; k from tables, not from normal_quantile.
 TEST(PathConstraints, ChanceConstraintIsThePaperFormula) {
   const std::vector<std::pair<std::string, double>> levels = {
       {"p=0.99", 2.3263478740408408}, {"p=0.975", 1.959963984540054}, {"p=0.5", 0.0}};
   for (const auto& [override_, k] : levels) {
-    const ProblemInstance inst = load_problem("powered_descent_chance", {override_});
+    const ProblemInstance inst =
+        load_problem("powered_descent_chance", {override_, "feedback_form=absolute"});
     const Ocp& o = *inst.ocp;
-    ASSERT_EQ(o.nc(), 2);
+    ASSERT_EQ(o.nc(), 4);
     const double umin = inst.config.number("umin"), umax = inst.config.number("umax");
     std::mt19937 rng(8008);
     for (int trial = 0; trial < 6; ++trial) {
@@ -432,14 +441,59 @@ TEST(PathConstraints, ChanceConstraintIsThePaperFormula) {
       const Eigen::Vector4d mbar = p.z.head<4>();
       const Eigen::Matrix4d Pbar = o.covariance(p.z.data()).topLeftCorner<4, 4>();
       const double s = p.u(0) + Kn.dot(mbar);
-      const double margin = k * std::sqrt(Kn.dot(Pbar * Kn));
-      double c[2];
+      const double v = Kn.dot(Pbar * Kn);
+      double c[4];
       o.path_constraints(p.z.data(), p.u.data(), c);
       const double scale = std::max(1.0, std::abs(s));
-      EXPECT_NEAR(c[0], umax - s - margin, 1e-13 * scale) << override_;
-      EXPECT_NEAR(c[1], s - umin - margin, 1e-13 * scale) << override_;
+      EXPECT_NEAR(c[0], umax - s, 1e-13 * scale) << override_;
+      EXPECT_NEAR(c[1], s - umin, 1e-13 * scale) << override_;
+      EXPECT_NEAR(c[2], (umax - s) * (umax - s) - k * k * v, 1e-12 * scale * scale) << override_;
+      EXPECT_NEAR(c[3], (s - umin) * (s - umin) - k * k * v, 1e-12 * scale * scale) << override_;
+      // Where the mean command is inside the bounds, c >= 0 is the paper's pair of constraints.
+      if (c[0] >= 0 && c[1] >= 0) {
+        EXPECT_EQ(c[2] >= 0, umax - s >= k * std::sqrt(v)) << override_;
+        EXPECT_EQ(c[3] >= 0, s - umin >= k * std::sqrt(v)) << override_;
+      }
     }
   }
+  EXPECT_THROW(load_problem("powered_descent_chance", {"p=0.3"}), InputError);
+}
+
+// The deviation form (the solver's) and the absolute form (the files') are the
+// same law: with nu_dev = import(nu_abs) at the mean, F, the chance constraints
+// and the cost agree, and export undoes import.
+TEST(FeedbackForm, DeviationAndAbsoluteFormsAreTheSameLaw) {
+  for (const std::string name : {"powered_descent_saturated", "powered_descent_chance"}) {
+    const ProblemInstance dev = load_problem(name, {"feedback_form=deviation"});
+    const ProblemInstance abs = load_problem(name, {"feedback_form=absolute"});
+    const Ocp &od = *dev.ocp, &oa = *abs.ocp;
+    std::mt19937 rng(9119);
+    for (int trial = 0; trial < 8; ++trial) {
+      const SamplePoint p = test::sample_point(oa, rng, Gains::normalized, trial % 3 - 1, 0.2, 0.8,
+                                               0.02);
+      Eigen::VectorXd u_dev(od.nu()), back(od.nu());
+      od.import_control(p.z.data(), p.u.data(), u_dev.data());
+      od.export_control(p.z.data(), u_dev.data(), back.data());
+      EXPECT_LE((back - p.u).cwiseAbs().maxCoeff(), 1e-12 * (1 + p.u.cwiseAbs().maxCoeff()));
+      // The commands at the mean: s = rho + Kn.m, a = theta + Kd.m.
+      EXPECT_NEAR(u_dev(0), p.u(0) + p.u.segment<4>(2).dot(p.z.head<4>()), 1e-12);
+      EXPECT_NEAR(u_dev(1), p.u(1) + p.u.segment<4>(6).dot(p.z.head<4>()), 1e-12);
+      Eigen::VectorXd Fd(od.nz()), Fa(oa.nz());
+      od.rhs(p.z.data(), u_dev.data(), Fd.data());
+      oa.rhs(p.z.data(), p.u.data(), Fa.data());
+      EXPECT_LE((Fd - Fa).cwiseAbs().maxCoeff(), 1e-10 * (1 + Fa.cwiseAbs().maxCoeff())) << name;
+      EXPECT_NEAR(od.running_cost(p.z.data(), u_dev.data()),
+                  oa.running_cost(p.z.data(), p.u.data()),
+                  1e-10 * std::abs(oa.running_cost(p.z.data(), p.u.data())));
+      if (od.nc() > 0) {
+        Eigen::VectorXd cd(od.nc()), ca(oa.nc());
+        od.path_constraints(p.z.data(), u_dev.data(), cd.data());
+        oa.path_constraints(p.z.data(), p.u.data(), ca.data());
+        EXPECT_LE((cd - ca).cwiseAbs().maxCoeff(), 1e-10) << name;
+      }
+    }
+  }
+  EXPECT_THROW(load_problem("powered_descent_saturated", {"feedback_form=relative"}), InputError);
 }
 
 TEST(PathConstraints, OpenLoopThrustBoundsAreSquaredNorms) {

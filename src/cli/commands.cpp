@@ -124,7 +124,8 @@ Action add_simulate_command(CLI::App& app) {
   return [a] {
     // Everything is validated before the output directory is touched.
     const MonteCarloOptions options = monte_carlo_options(a->mc);
-    ProblemInstance problem = load_problem(a->config, a->overrides);
+    // The control file carries the exported (absolute) parametrisation.
+    ProblemInstance problem = in_exported_form(load_problem(a->config, a->overrides));
     const Ocp& ocp = *problem.ocp;
     auto [law, tf] = read_control_file(a->control, ocp);
 
@@ -222,6 +223,7 @@ Action add_solve_command(CLI::App& app) {
       if (stored.guess.z.rows() != problem.ocp->nz() || stored.guess.u.rows() != problem.ocp->nu())
         throw InputError(a->init + ": state or control dimension differs from the problem");
       guess = stored.guess;
+      guess->u = problem.ocp->import_controls(guess->z, guess->u);
     }
     const InitialGuess* start = guess ? &*guess : nullptr;
     DirectSolution sol;
@@ -272,7 +274,8 @@ Action add_mc_command(CLI::App& app) {
     const MonteCarloOptions options = monte_carlo_options(a->mc);
     if (options.samples == 0) throw InputError("--samples must be at least 2");
     const StoredSolution stored = read_solution(a->solution);
-    ProblemInstance problem = load_problem_from_toml(stored.config_toml, a->solution);
+    ProblemInstance problem =
+        in_exported_form(load_problem_from_toml(stored.config_toml, a->solution));
     const Ocp& ocp = *problem.ocp;
     if (stored.law.nu() != ocp.nu()) throw InputError(a->solution + ": control dimension differs");
     const MonteCarloResult mc = run_monte_carlo(ocp, stored.tf, stored.law, options);

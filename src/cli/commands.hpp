@@ -14,5 +14,6 @@ Action add_problems_command(CLI::App& app);
 Action add_simulate_command(CLI::App& app);
 Action add_solve_command(CLI::App& app);
 Action add_mc_command(CLI::App& app);
+Action add_accessibility_command(CLI::App& app);  // src/cli/accessibility_command.cpp
 
 }  // namespace statlin::cli

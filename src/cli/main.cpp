@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   auto simulate = statlin::cli::add_simulate_command(app);
   auto solve = statlin::cli::add_solve_command(app);
   auto mc = statlin::cli::add_mc_command(app);
+  auto accessibility = statlin::cli::add_accessibility_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -27,6 +28,7 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("simulate")) return simulate();
     if (app.got_subcommand("solve")) return solve();
     if (app.got_subcommand("mc")) return mc();
+    if (app.got_subcommand("accessibility")) return accessibility();
   } catch (const statlin::InputError& e) {
     std::cerr << "statlin: " << e.what() << "\n";
     return 2;

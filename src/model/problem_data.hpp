@@ -36,6 +36,22 @@ struct FinalTime {
   double max = std::numeric_limits<double>::infinity();
 };
 
+// How the indirect method maximises H = lambda.F - l over u (DESIGN.md §1). The
+// problem declares it; shooting/ implements it. Both kinds add a log barrier to
+// H, so the shooting solves the penalised problem exactly and continuation
+// takes the weight to 0.
+struct ControlMaximisation {
+  enum class Kind {
+    smooth,       // Newton on dH/du = 0 with the AD Hessian, Legendre-Clebsch checked
+    norm_bounded  // H affine in u but for -c |u|, norm_min <= |u| <= norm_max: closed form
+  };
+  Kind kind = Kind::smooth;
+  double norm_min = 0.0;  // norm_bounded
+  double norm_max = std::numeric_limits<double>::infinity();
+  double eps_b = 0.0;    // norm_bounded: + eps_b (log(|u| - norm_min) + log(norm_max - |u|))
+  double barrier = 0.0;  // smooth: + barrier sum_k log c_k(z, u) on the path constraints (0: none)
+};
+
 struct ProblemData {
   std::string name;
   std::vector<std::string> state_names;
@@ -50,6 +66,7 @@ struct ProblemData {
   Eigen::VectorXd u_lower, u_upper;  // box bounds on the control (+-inf where none)
   Eigen::VectorXd u_guess;           // a constant control to start from
   FinalTime tf;
+  ControlMaximisation control_maximisation;
   int nw = 0;  // active Brownian dimensions (<= nw_max)
 };
 

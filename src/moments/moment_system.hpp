@@ -5,10 +5,33 @@
 //   l(z, u) = L(m, u) + tr(Q P) + R(u),   Phi(z) = psi(m) + tr(Qf P).
 // The templates work for any scalar T, so the derivatives of F (which contain
 // second derivatives of f) come from evaluating F itself with Jets.
+#include <type_traits>
+
 #include "ad/jet.hpp"
 #include "moments/packing.hpp"
 
 namespace statlin {
+
+// A model may linearise its law about a reference: `f_about(x, xref, u, dx)`
+// (a feedback on x - m, see problems/powered_descent_feedback.hpp). The
+// moment system then forms A = D_x f with xref = m held constant.
+template <class M, class = void>
+struct has_f_about : std::false_type {};
+template <class M>
+struct has_f_about<M, std::void_t<decltype(&M::template f_about<double>)>> : std::true_type {};
+
+// f at the Jet-seeded mean mj (inner level: the A seed), so that fj[i].a = f_i(m)
+// and fj[i].v[j] = A_ij; the outer levels of mj, uj carry the caller's derivatives.
+template <class Model, class J>
+void linearized_f(const Model& model, const J* mj, const J* uj, J* fj) {
+  if constexpr (has_f_about<Model>::value) {
+    J mref[Model::nx];
+    for (int i = 0; i < Model::nx; ++i) mref[i] = J(mj[i].a);
+    model.f_about(mj, mref, uj, fj);
+  } else {
+    model.f(mj, uj, fj);
+  }
+}
 
 template <class Model>
 struct MomentSystem {
@@ -19,6 +42,7 @@ struct MomentSystem {
   static constexpr int nw_max = Model::nw_max;
   static constexpr bool has_moments = true;
 
+  using ModelType = Model;
   Model model;
 
   explicit MomentSystem(Model m) : model(std::move(m)) {}
@@ -30,7 +54,7 @@ struct MomentSystem {
     J mj[nx], uj[nu], fj[nx];
     ad::seed(m, nx, 0, mj);
     ad::constant(u, nu, uj);
-    model.f(mj, uj, fj);
+    linearized_f(model, mj, uj, fj);
 
     T A[nx * nx];
     for (int i = 0; i < nx; ++i) {
@@ -98,6 +122,7 @@ struct DeterministicSystem {
   static constexpr int nw_max = Model::nw_max;
   static constexpr bool has_moments = false;
 
+  using ModelType = Model;
   Model model;
 
   explicit DeterministicSystem(Model m) : model(std::move(m)) {}

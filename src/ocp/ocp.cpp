@@ -15,6 +15,20 @@ Eigen::VectorXd Ocp::initial_state() const {
   return z;
 }
 
+Eigen::MatrixXd Ocp::export_controls(const Eigen::MatrixXd& z, const Eigen::MatrixXd& u) const {
+  Eigen::MatrixXd out(u.rows(), u.cols());
+  for (Eigen::Index k = 0; k < u.cols(); ++k)
+    export_control(z.col(k).data(), u.col(k).data(), out.col(k).data());
+  return out;
+}
+
+Eigen::MatrixXd Ocp::import_controls(const Eigen::MatrixXd& z, const Eigen::MatrixXd& u) const {
+  Eigen::MatrixXd out(u.rows(), u.cols());
+  for (Eigen::Index k = 0; k < u.cols(); ++k)
+    import_control(z.col(k).data(), u.col(k).data(), out.col(k).data());
+  return out;
+}
+
 Eigen::VectorXd Ocp::mean(const double* z) const {
   return Eigen::Map<const Eigen::VectorXd>(z, nx());
 }

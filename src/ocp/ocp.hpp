@@ -69,7 +69,16 @@ class Ocp {
   virtual RunningTerms running_terms(const double* z, const double* u) const = 0;
   virtual TerminalTerms terminal_terms(const double* z) const = 0;
 
-  // The true SDE dx = b(x, u) dt + G(x, u) dW on the model state (G row-major nx x nw_max).
+  // The solver's control u and the exported one (trajectory.csv, solution.json,
+  // control files: DESIGN.md §4) may be different parametrisations of the same
+  // law, converted at the state z; for most problems they are the same.
+  virtual void export_control(const double* z, const double* u, double* out) const = 0;
+  virtual void import_control(const double* z, const double* u, double* out) const = 0;
+  Eigen::MatrixXd export_controls(const Eigen::MatrixXd& z, const Eigen::MatrixXd& u) const;
+  Eigen::MatrixXd import_controls(const Eigen::MatrixXd& z, const Eigen::MatrixXd& u) const;
+
+  // The true SDE dx = b(x, u) dt + G(x, u) dW on the model state (G row-major nx x nw_max),
+  // and the thrust norm of the mean, both for the exported control.
   virtual void sde_drift(const double* x, const double* u, double* dx) const = 0;
   virtual void dispersion(const double* x, const double* u, double* G) const = 0;
   virtual double control_norm(const double* m, const double* u) const = 0;

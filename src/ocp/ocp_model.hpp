@@ -12,6 +12,11 @@
 
 namespace statlin {
 
+template <class M, class = void>
+struct has_export : std::false_type {};
+template <class M>
+struct has_export<M, std::void_t<decltype(&M::export_control)>> : std::true_type {};
+
 template <class System>
 class OcpModel final : public Ocp {
  public:
@@ -140,6 +145,18 @@ class OcpModel final : public Ocp {
   double control_norm(const double* m, const double* u) const override {
     return system_.model.control_norm(m, u);
   }
+  void export_control(const double* z, const double* u, double* out) const override {
+    if constexpr (has_export<typename System::ModelType>::value)
+      system_.model.export_control(z, u, out);
+    else
+      std::copy(u, u + NU, out);
+  }
+  void import_control(const double* z, const double* u, double* out) const override {
+    if constexpr (has_export<typename System::ModelType>::value)
+      system_.model.import_control(z, u, out);
+    else
+      std::copy(u, u + NU, out);
+  }
 
  private:
   // First derivatives in all of (z, u): z in directions 0..NZ-1, u after them.
@@ -202,7 +219,7 @@ class OcpModel final : public Ocp {
         mj[i].v[i] = W2(1.0);
       }
       for (int i = 0; i < NU; ++i) uj[i] = JA(w[NX + i]);
-      model.f(mj, uj, fj);
+      linearized_f(model, mj, uj, fj);
       W2 g[NX * System::nw_max];
       model.G(w, w + NX, g);
       W2 phi = a * (model.running_cost(w, w + NX) + model.regularization(w + NX));
@@ -237,7 +254,7 @@ class OcpModel final : public Ocp {
         uj[i] = JA(W1(u[i]));
         uj[i].a.v[NX + i] = 1.0;
       }
-      model.f(mj, uj, fj);
+      linearized_f(model, mj, uj, fj);
       // dA[i][k] = D_w A_ik.
       for (int k = 0; k < NX; ++k)
         for (int j = k; j < NX; ++j) {
