@@ -101,6 +101,7 @@ class CollocationNlp final : public NlpProblem {
       if (ocp_->has_moments())
         for (int i = 0; i < ocp_->nx(); ++i) l[ocp_->nx() + packed_index(i, i, ocp_->nx())] = 0.0;
       for (int i = 0; i < nu_; ++i) l[nz_ + i] = d.u_lower(i), u[nz_ + i] = d.u_upper(i);
+      for (int i : opt_.frozen_controls) l[nz_ + i] = u[nz_ + i] = x0_(p * nw_ + nz_ + i);
     }
     for (int i = 0; i < nz_; ++i) xl[i] = xu[i] = z0(i);
     const int last = (points_ - 1) * nw_;
@@ -493,9 +494,34 @@ DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOpt
                                  const InitialGuess* guess) {
   const int points =
       options.scheme == Scheme::hermite_simpson ? 2 * options.nodes - 1 : options.nodes;
-  const InitialGuess start = guess != nullptr ? *guess : default_initial_guess(ocp, points);
+  InitialGuess start = guess != nullptr ? *guess : default_initial_guess(ocp, points);
+  const std::vector<int>& staged = ocp->data().warm_start_frozen_controls;
+  int stage_iterations = 0;
+  double stage_wall = 0.0, stage_eval = 0.0;
+  if (guess == nullptr && options.staged_start && !staged.empty() &&
+      options.frozen_controls.empty()) {
+    DirectOptions first = options;
+    first.frozen_controls = staged;
+    first.staged_start = false;
+    const DirectSolution plan = solve_collocation(ocp, first, &start);
+    stage_iterations = plan.summary.iterations;
+    stage_wall = plan.summary.wall_s;
+    stage_eval = plan.summary.function_eval_s;
+    // A failed first stage still starts the second nearer than the constant guess.
+    start.s = plan.s;
+    start.z = plan.z;
+    start.u = plan.u;
+    start.tf = plan.tf;
+  }
   CollocationNlp nlp(ocp, options, start);
-  const NlpResult r = solve_with_ipopt(nlp, options.ipopt);
+  NlpResult r = solve_with_ipopt(nlp, options.ipopt);
+  r.summary.iterations += stage_iterations;
+  r.summary.wall_s += stage_wall;
+  r.summary.function_eval_s += stage_eval;
+  if (stage_iterations > 0)
+    r.summary.termination += " (after a first stage with " + std::to_string(staged.size()) +
+                             " controls frozen: " + std::to_string(stage_iterations) +
+                             " iterations)";
   if (nlp.sparsity_misses() > 0)
     throw std::logic_error("collocation: " + std::to_string(nlp.sparsity_misses()) +
                            " derivative entries fell outside the probed sparsity pattern");

@@ -25,6 +25,12 @@ struct DirectOptions {
   int nodes = 150;
   Scheme scheme = Scheme::trapezoidal;
   IpoptOptions ipopt;
+  // Controls held at their starting values (e.g. the feedback gains at 0, which
+  // makes Problems 7 and 8 an open-loop plan).
+  std::vector<int> frozen_controls;
+  // Without a user guess, first solve with ProblemData::warm_start_frozen_controls
+  // frozen, then free them from that solution.
+  bool staged_start = true;
 };
 
 // A trajectory to start from: z and u on normalised times s (interpolated linearly).

@@ -49,6 +49,9 @@ PoweredDescentFeedback<saturation>::PoweredDescentFeedback(const Config& config)
   data_.u_guess = Eigen::VectorXd::Zero(nu);
   data_.u_guess(0) = 0.5 * (p_.umin + p_.umax);
   data_.u_guess(1) = M_PI / 2;  // thrust pointing up
+  // From the constant guess with free gains IPOPT wandered (tf -> 1 s, restoration
+  // failures); with the gains first held at 0 the plan converges like Problem 5.
+  for (int i = 2; i < nu; ++i) data_.warm_start_frozen_controls.push_back(i);
 }
 
 template struct PoweredDescentFeedback<Saturation::smooth>;

@@ -66,6 +66,9 @@ struct ProblemData {
   Eigen::VectorXd u_lower, u_upper;  // box bounds on the control (+-inf where none)
   Eigen::VectorXd u_guess;           // a constant control to start from
   FinalTime tf;
+  // Controls a direct solve without a user guess first holds at u_guess (the
+  // feedback gains of Problems 7, 8: the plan is solved open loop first).
+  std::vector<int> warm_start_frozen_controls;
   ControlMaximisation control_maximisation;
   int nw = 0;  // active Brownian dimensions (<= nw_max)
 };
