@@ -1,6 +1,7 @@
 #include "direct/collocation.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -64,8 +65,16 @@ class CollocationNlp final : public NlpProblem {
       for (auto [p, beta] : defects_[d].rhs) point_defects_[p].push_back({d, beta});
 
     n_ = points_ * nw_ + (free_tf_ ? 1 : 0);
+    if (o.has_moments() && options.covariance_minors) {
+      const int nx = o.nx();
+      for (int i = 0; i < nx; ++i)
+        for (int j = i + 1; j < nx; ++j)
+          minors_.push_back({nx + packed_index(i, i, nx), nx + packed_index(j, j, nx),
+                             nx + packed_index(i, j, nx)});
+    }
+    nminor_ = static_cast<int>(minors_.size());
     m_ = static_cast<int>(defects_.size()) * nz_ +
-         static_cast<int>(constrained_points_.size()) * nc_;
+         static_cast<int>(constrained_points_.size()) * (nc_ + nminor_);
     // Start: the guess interpolated onto the collocation points.
     x0_.resize(n_);
     for (int p = 0; p < points_; ++p) {
@@ -157,6 +166,14 @@ class CollocationNlp final : public NlpProblem {
       const int p = constrained_points_[q];
       if (nc_ > 0) ocp_->path_constraints(zp(x, p), up(x, p), gc + q * nc_);
     }
+    double* gm = gc + constrained_points_.size() * nc_;
+    for (std::size_t q = 0; q < constrained_points_.size(); ++q) {
+      const double* z = zp(x, constrained_points_[q]);
+      for (int k = 0; k < nminor_; ++k) {
+        const Minor& mi = minors_[k];
+        gm[q * nminor_ + k] = z[mi.ii] * z[mi.jj] - z[mi.ij] * z[mi.ij];
+      }
+    }
   }
 
   const std::vector<int>& jacobian_rows() const override { return jac_rows_; }
@@ -204,6 +221,16 @@ class CollocationNlp final : public NlpProblem {
           for (int i = 0; i < nc_; ++i) add(values, block[i + (nz_ + j) * nc_], cu(i, j));
       }
     }
+    for (std::size_t q = 0; q < constrained_points_.size(); ++q) {
+      const double* z = zp(x, constrained_points_[q]);
+      for (int k = 0; k < nminor_; ++k) {
+        const Minor& mi = minors_[k];
+        const auto& e = minor_jac_index_[q * nminor_ + k];
+        values[e[0]] += z[mi.jj];
+        values[e[1]] += z[mi.ii];
+        values[e[2]] += -2.0 * z[mi.ij];
+      }
+    }
   }
 
   const std::vector<int>& hessian_rows() const override { return hess_rows_; }
@@ -243,6 +270,14 @@ class CollocationNlp final : public NlpProblem {
         for (int j = 0; j < nu_; ++j) values[hess_tf_index_[p][nz_ + j]] += gu(j);
       }
     }
+    const double* lambda_m = lambda_c + constrained_points_.size() * nc_;
+    for (std::size_t q = 0; q < constrained_points_.size(); ++q)
+      for (int k = 0; k < nminor_; ++k) {
+        const double l = lambda_m[q * nminor_ + k];
+        const auto& e = minor_hess_index_[q * nminor_ + k];
+        values[e[0]] += l;         // d2/dP_ii dP_jj
+        values[e[1]] += -2.0 * l;  // d2/dP_ij^2
+      }
     Eigen::MatrixXd Hphi(nz_, nz_);
     ocp_->terminal_cost_hessian(zp(x, points_ - 1), Hphi.data());
     for (int c = 0; c < nz_; ++c)
@@ -281,6 +316,10 @@ class CollocationNlp final : public NlpProblem {
     gs.assign(m_, 1.0);
     for (int d = 0; d < static_cast<int>(defects_.size()); ++d)
       for (int i = 0; i < nz_; ++i) gs[d * nz_ + i] = typ(i);
+    const int rm = num_defect_rows() + static_cast<int>(constrained_points_.size()) * nc_;
+    for (std::size_t q = 0; q < constrained_points_.size(); ++q)
+      for (int k = 0; k < nminor_; ++k)
+        gs[rm + q * nminor_ + k] = typ(minors_[k].ii) * typ(minors_[k].jj);
     auto* self = const_cast<CollocationNlp*>(this);
     objective = std::max(1.0, std::abs(self->objective(x0_.data())));
   }
@@ -350,6 +389,17 @@ class CollocationNlp final : public NlpProblem {
                                    : -1;
       path_index_.push_back(std::move(block));
     }
+    const int rm = rc + static_cast<int>(constrained_points_.size()) * nc_;
+    for (std::size_t q = 0; q < constrained_points_.size(); ++q) {
+      const int base = constrained_points_[q] * nw_;
+      for (int k = 0; k < nminor_; ++k) {
+        const int r = rm + static_cast<int>(q) * nminor_ + k;
+        const Minor& mi = minors_[k];
+        minor_jac_index_.push_back({entry(index, jac_rows_, jac_cols_, r, base + mi.ii),
+                                    entry(index, jac_rows_, jac_cols_, r, base + mi.jj),
+                                    entry(index, jac_rows_, jac_cols_, r, base + mi.ij)});
+      }
+    }
   }
 
   void build_hessian_structure() {
@@ -364,6 +414,14 @@ class CollocationNlp final : public NlpProblem {
           if (structural(r, c))
             hess_point_index_[p][r + c * nw_] =
                 entry(index, hess_rows_, hess_cols_, p * nw_ + r, p * nw_ + c);
+    for (int q : constrained_points_) {
+      const int base = q * nw_;
+      for (const Minor& mi : minors_)
+        minor_hess_index_.push_back(
+            {entry(index, hess_rows_, hess_cols_, base + std::max(mi.ii, mi.jj),
+                   base + std::min(mi.ii, mi.jj)),
+             entry(index, hess_rows_, hess_cols_, base + mi.ij, base + mi.ij)});
+    }
     hess_terminal_index_.assign(static_cast<std::size_t>(nz_) * nz_, -1);
     const int last = (points_ - 1) * nw_;
     for (int c = 0; c < nz_; ++c)
@@ -450,6 +508,17 @@ class CollocationNlp final : public NlpProblem {
   std::vector<DefectIndex> defect_index_;
   std::vector<std::vector<int>> path_index_, hess_point_index_, hess_tf_index_;
   std::vector<int> hess_terminal_index_;
+  // The 2x2 principal minors of P, P_ii P_jj - P_ij^2 >= 0, at every node: a
+  // necessary condition of P >= 0 that every exact P meets. The trapezoid's P
+  // is not kept semi-definite by the scheme, and with gains the grid cannot
+  // resolve the NLP made P indefinite to zero the variances (issue: direct methods).
+  struct Minor {
+    int ii, jj, ij;  // z indices of P_ii, P_jj, P_ij
+  };
+  std::vector<Minor> minors_;
+  int nminor_ = 0;
+  std::vector<std::array<int, 3>> minor_jac_index_;
+  std::vector<std::array<int, 2>> minor_hess_index_;
   Eigen::VectorXd x0_;
   std::vector<PointScratch> scratch_;
   std::vector<char> jac_pattern_, path_pattern_, hess_pattern_;
@@ -488,6 +557,12 @@ CostSplit cost_split(const Ocp& ocp, double tf, const Eigen::MatrixXd& z, const 
   c.terminal_cov = f.trQfP;
   c.total = c.fuel + c.running_cov + c.regularization + c.terminal_cov;
   return c;
+}
+
+std::unique_ptr<NlpProblem> make_collocation_nlp(std::shared_ptr<const Ocp> ocp,
+                                                 const DirectOptions& options,
+                                                 const InitialGuess& guess) {
+  return std::make_unique<CollocationNlp>(std::move(ocp), options, guess);
 }
 
 DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOptions& options,

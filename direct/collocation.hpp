@@ -31,6 +31,8 @@ struct DirectOptions {
   // Without a user guess, first solve with ProblemData::warm_start_frozen_controls
   // frozen, then free them from that solution.
   bool staged_start = true;
+  // Moment systems: P_ii P_jj - P_ij^2 >= 0 at every node (see collocation.cpp).
+  bool covariance_minors = true;
 };
 
 // A trajectory to start from: z and u on normalised times s (interpolated linearly).
@@ -58,6 +60,12 @@ struct DirectSolution {
   CostSplit cost;
   NlpSummary summary;
 };
+
+// The transcription itself, for tests that check its derivatives against
+// finite differences (a start interpolated from `guess`).
+std::unique_ptr<NlpProblem> make_collocation_nlp(std::shared_ptr<const Ocp> ocp,
+                                                 const DirectOptions& options,
+                                                 const InitialGuess& guess);
 
 DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOptions& options,
                                  const InitialGuess* guess = nullptr);

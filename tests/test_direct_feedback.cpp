@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 #include "direct/collocation.hpp"
 #include "direct/solution_output.hpp"
@@ -31,8 +32,15 @@ TEST(DirectFeedback, ChanceConstrainedProblemConvergesWithEveryConstraintMet) {
   for (const auto& t : ocp.data().target)
     EXPECT_LE(std::abs(sol.z(t.index, N - 1) - t.value), 1e-6) << ocp.data().state_names[t.index];
   EXPECT_GE(sol.path_constraints.minCoeff(), -1e-8);
-  for (int k = 0; k < N; ++k)
-    for (int i = 0; i < nx; ++i) EXPECT_GE(sol.z(nx + packed_index(i, i, nx), k), -1e-10);
+  // The covariance minors: P_ii >= 0, P_ii P_jj - P_ij^2 >= 0 at every node.
+  for (int k = 0; k < N; ++k) {
+    const Eigen::MatrixXd P = ocp.covariance(sol.z.col(k).data());
+    for (int i = 0; i < nx; ++i) {
+      EXPECT_GE(P(i, i), -1e-10);
+      for (int j = i + 1; j < nx; ++j)
+        EXPECT_GE(P(i, i) * P(j, j) - P(i, j) * P(i, j), -1e-8 * (1 + P(i, i) * P(j, j)));
+    }
+  }
   // The paper's chance constraints, recomputed in the absolute form from the
   // exported law: umax - (rho + Kn.mbar) >= k sqrt(Kn Pbar Kn^T), and the same at umin.
   const double umin = p.config.number("umin"), umax = p.config.number("umax");
@@ -70,6 +78,84 @@ TEST(DirectFeedback, ChanceConstrainedProblemConvergesWithEveryConstraintMet) {
                 .cwiseAbs()
                 .maxCoeff(),
             0.05 * scale);
+}
+
+// The whole NLP (defects, chance constraints, covariance minors; objective)
+// against central differences: the Jacobian of g, and the Hessian of the
+// Lagrangian sigma f + lambda.g as differences of its AD gradient.
+TEST(DirectFeedback, CollocationNlpDerivativesMatchFiniteDifferences) {
+  for (const Scheme scheme : {Scheme::trapezoidal, Scheme::hermite_simpson}) {
+    const ProblemInstance p = load_problem("powered_descent_chance", kReading);
+    DirectOptions o;
+    o.nodes = 4;
+    o.scheme = scheme;
+    const int points = scheme == Scheme::hermite_simpson ? 2 * o.nodes - 1 : o.nodes;
+    auto nlp = make_collocation_nlp(p.ocp, o, default_initial_guess(p.ocp, points));
+    const int n = nlp->num_variables(), m = nlp->num_constraints();
+    Eigen::VectorXd x(n);
+    nlp->initial_point(x.data());
+    std::mt19937 rng(4242);
+    std::uniform_real_distribution<double> d(-1.0, 1.0);
+    // Nonzero gains (the start has none) and a perturbed trajectory.
+    for (int i = 0; i < n; ++i) x(i) += 0.05 * d(rng) * std::max(1e-3, std::abs(x(i)));
+    const int nw = p.ocp->nz() + p.ocp->nu();
+    for (int q = 0; q < points; ++q)
+      for (int i = 2; i < 10; ++i) x(q * nw + p.ocp->nz() + i) = 1e-3 * d(rng);
+    Eigen::VectorXd lambda(m);
+    for (int i = 0; i < m; ++i) lambda(i) = d(rng);
+    const double sigma = 0.7;
+
+    const auto& jr = nlp->jacobian_rows();
+    const auto& jc = nlp->jacobian_cols();
+    std::vector<double> jv(jr.size());
+    nlp->jacobian_values(x.data(), jv.data());
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m, n);
+    for (std::size_t e = 0; e < jr.size(); ++e) J(jr[e], jc[e]) += jv[e];
+    auto lagrangian_gradient = [&](const Eigen::VectorXd& xx) {
+      Eigen::VectorXd g(n);
+      nlp->objective_gradient(xx.data(), g.data());
+      std::vector<double> v(jr.size());
+      nlp->jacobian_values(xx.data(), v.data());
+      Eigen::VectorXd out = sigma * g;
+      for (std::size_t e = 0; e < jr.size(); ++e) out(jc[e]) += lambda(jr[e]) * v[e];
+      return out;
+    };
+    const auto& hr = nlp->hessian_rows();
+    const auto& hc = nlp->hessian_cols();
+    std::vector<double> hv(hr.size());
+    nlp->hessian_values(x.data(), sigma, lambda.data(), hv.data());
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
+    for (std::size_t e = 0; e < hr.size(); ++e) {
+      H(hr[e], hc[e]) += hv[e];
+      if (hr[e] != hc[e]) H(hc[e], hr[e]) += hv[e];
+    }
+    double worst_j = 0.0, worst_h = 0.0;
+    Eigen::VectorXd gp(m), gm(m);
+    for (int j = 0; j < n; ++j) {
+      const double h = 1e-6 * std::max(1.0, std::abs(x(j)));
+      Eigen::VectorXd xp = x, xm = x;
+      xp(j) += h;
+      xm(j) -= h;
+      nlp->constraints(xp.data(), gp.data());
+      nlp->constraints(xm.data(), gm.data());
+      // Errors in units of the difference quotient's rounding floor plus a
+      // relative part: the constraints reach 1e5 (P_yy P_mumu), so a plain
+      // relative measure would test the rounding, not the derivative.
+      const Eigen::VectorXd dg = (gp - gm) / (2 * h);
+      for (int i = 0; i < m; ++i) {
+        const double floor = 1e-12 * (1.0 + std::abs(gp(i))) / h;
+        worst_j = std::max(worst_j, std::abs(dg(i) - J(i, j)) / (floor + 1e-6 * std::abs(J(i, j))));
+      }
+      const Eigen::VectorXd lp = lagrangian_gradient(xp), lm = lagrangian_gradient(xm);
+      const Eigen::VectorXd dl = (lp - lm) / (2 * h);
+      for (int i = 0; i < n; ++i) {
+        const double floor = 1e-12 * (1.0 + std::abs(lp(i))) / h;
+        worst_h = std::max(worst_h, std::abs(dl(i) - H(i, j)) / (floor + 1e-5 * std::abs(H(i, j))));
+      }
+    }
+    EXPECT_LE(worst_j, 1.0) << "constraint Jacobian";
+    EXPECT_LE(worst_h, 1.0) << "Lagrangian Hessian";
+  }
 }
 
 TEST(DirectFeedback, FrozenControlsStayAtTheirStart) {
