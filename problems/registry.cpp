@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 
 #include "accessibility_sampling.hpp"
 #include "core/errors.hpp"
@@ -84,8 +85,26 @@ ProblemInstance load_problem_from_toml(const std::string& text, const std::strin
   return {std::move(entry), std::move(config), std::move(ocp)};
 }
 
+namespace {
+// A shipped config that is not a problem's default (problems/configs/
+// <name>.toml, e.g. powered_descent_open_loop_as_printed), or empty.
+std::string named_config(const std::string& name) {
+  for (const auto& e : problem_registry())
+    if (e.name == name) return {};
+  try {
+    return default_config(name);
+  } catch (const std::logic_error&) {
+    return {};
+  }
+}
+}  // namespace
+
 ProblemInstance load_problem(const std::string& config_argument,
                              const std::vector<std::string>& overrides) {
+  if (const std::string text = named_config(config_argument); !text.empty()) {
+    ProblemInstance p = load_problem_from_toml(text, config_argument, overrides);
+    return p;
+  }
   std::string name = config_argument;
   std::string file_text;
   const bool is_file =

@@ -4,12 +4,13 @@
 #     (scripts/reference_control.py: an affine mean acceleration landing at
 #     tf = 35 s, |u| in [0.54, 0.61]; not an optimum), checked against 1000
 #     Monte Carlo samples of the true SDE;
-#  2. solve: paper Problem 5 by direct collocation (150 nodes, IPOPT), and its
-#     control validated by 1000 Monte Carlo samples, beside the paper's numbers.
+#  2. solve: paper Problems 5 and 7 (saturated, eps = 0.02) by direct collocation
+#     (150 nodes, IPOPT), each control validated by 1000 Monte Carlo samples
+#     (the feedback law with the exact saturation), beside the paper's numbers.
 set -euo pipefail
 statlin=${1:-build/bin/statlin}
 out=out/demo
-mkdir -p "$out/reference" "$out/open_loop"
+mkdir -p "$out/reference"
 threads=$(nproc)
 
 echo "== 1. SL versus Monte Carlo under a reference thrust"
@@ -18,23 +19,29 @@ echo "== 1. SL versus Monte Carlo under a reference thrust"
   --samples 1000 --seed 1 --threads "$threads" --out "$out/reference"
 
 echo
-echo "== 2. Problem 5 (open loop) by direct collocation, validated by Monte Carlo"
-"$statlin" solve powered_descent_open_loop --method direct --out "$out/open_loop"
-"$statlin" mc "$out/open_loop/solution.json" --samples 1000 --seed 1 --threads "$threads" \
-  --out "$out/open_loop" > /dev/null
-/usr/bin/python3 - "$out/open_loop" <<'PY'
+echo "== 2. Problems 5 (open loop) and 7 (saturated feedback, eps = 0.02) by direct"
+echo "      collocation (150 nodes, IPOPT), each validated by 1000 Monte Carlo samples"
+for problem in powered_descent_open_loop powered_descent_saturated; do
+  "$statlin" solve "$problem" --method direct --out "$out/$problem" \
+    > "$out/$problem.log" 2>&1 || { tail -3 "$out/$problem.log"; }
+  "$statlin" mc "$out/$problem/solution.json" --samples 1000 --seed 1 --threads "$threads" \
+    --out "$out/$problem" > /dev/null
+done
+/usr/bin/python3 - "$out" <<'PY'
 import json, sys
-d = sys.argv[1]
-sol = json.load(open(f"{d}/solution.json"))
-mc = json.load(open(f"{d}/mc.json"))
-paper = {"tf": 26.4, "std": [29.7, 58.6, 1.3, 5.2]}
-print(f"{'':12s}{'statlin SL':>14s}{'statlin MC (95% CI)':>24s}{'paper':>10s}")
-print(f"{'tf [s]':12s}{sol['tf']:14.2f}{'':>24s}{paper['tf']:10.1f}")
-for i, name in enumerate(["std y [m]", "std z [m]", "std vy [m/s]", "std vz [m/s]"]):
-    mcs = f"{mc['final_std'][i]:.2f} +- {mc['final_std_ci'][i]:.2f}"
-    print(f"{name:12s}{sol['final_std'][i]:14.2f}{mcs:>24s}{paper['std'][i]:10.1f}")
-print(f"final mass {sol['final_mean'][4]:.0f} kg; converged: {sol['converged']}; "
-      f"{sol['iterations']} IPOPT iterations, {sol['wall_s']:.1f} s")
-print("The printed Table 1 gives the minimum-time landing (see README: 'The paper's numbers').")
+out = sys.argv[1]
+paper = {"powered_descent_open_loop": ("Problem 5", 26.4, [29.7, 58.6, 1.3, 5.2]),
+         "powered_descent_saturated": ("Problem 7", 34.7, [4.7, 4.7, 0.4, 0.7])}
+for problem, (label, tf, std) in paper.items():
+    sol = json.load(open(f"{out}/{problem}/solution.json"))
+    mc = json.load(open(f"{out}/{problem}/mc.json"))
+    print(f"\n{label} ({problem}): converged {sol['converged']}, {sol['iterations']} IPOPT "
+          f"iterations, {sol['wall_s']:.1f} s, final mass {sol['final_mean'][4]:.0f} kg")
+    print(f"{'':12s}{'statlin SL':>14s}{'statlin MC (95% CI)':>24s}{'paper':>10s}")
+    print(f"{'tf [s]':12s}{sol['tf']:14.2f}{'':>24s}{tf:10.1f}")
+    for i, name in enumerate(["std y [m]", "std z [m]", "std vy [m/s]", "std vz [m/s]"]):
+        mcs = f"{mc['final_std'][i]:.2f} +- {mc['final_std_ci'][i]:.2f}"
+        print(f"{name:12s}{sol['final_std'][i]:14.2f}{mcs:>24s}{std[i]:10.1f}")
+print("\nThe readings behind the default configs: README, 'The paper's numbers'.")
 PY
 echo "outputs: $out/"

@@ -94,7 +94,7 @@ TEST(DirectCollocation, ReintegrationGapFallsAtTheSchemeOrder) {
 }
 
 TEST(DirectCollocation, OpenLoopPoweredDescentAtACoarseGrid) {
-  const auto p = load_problem("powered_descent_open_loop", {});
+  const auto p = load_problem("powered_descent_open_loop_as_printed", {});
   const auto& params = p.config;
   const double umin = params.number("umin"), umax = params.number("umax");
   const DirectSolution coarse = solve(p, 30, Scheme::trapezoidal);
@@ -125,10 +125,26 @@ TEST(DirectCollocation, OpenLoopPoweredDescentAtACoarseGrid) {
 namespace statlin {
 namespace {
 
+// The default config's reading of Problem 5 (mass std 400 kg, u_z >= 0)
+// reproduces the paper's Fig. 2 numbers at a coarse grid: tf 26.4 s and final
+// std (29.7 m, 58.6 m, 1.3 m/s, 5.2 m/s), here within 0.2 s and 5%.
+TEST(DirectCollocation, DefaultOpenLoopReadingReproducesThePaper) {
+  const auto p = load_problem("powered_descent_open_loop", {});
+  const DirectSolution sol = solve(p, 40, Scheme::trapezoidal);
+  ASSERT_TRUE(sol.summary.converged) << sol.summary.report();
+  EXPECT_NEAR(sol.tf, 26.4, 0.2);
+  const Eigen::VectorXd zf = sol.z.col(sol.z.cols() - 1);
+  const Eigen::VectorXd std = p.ocp->covariance(zf.data()).diagonal().cwiseSqrt();
+  const double paper[4] = {29.7, 58.6, 1.3, 5.2};
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(std(i), paper[i], 0.05 * paper[i]) << "state " << i;
+  for (int i = 0; i < 4; ++i) EXPECT_LE(std::abs(zf(i)), 1e-6) << "target component " << i;
+  EXPECT_GE(sol.u.row(1).minCoeff(), -1e-9);  // u_z >= 0
+}
+
 // The u_z >= 0 reading: a box bound that the solution respects and that costs
 // flight time against the unconstrained minimum-time landing.
 TEST(DirectCollocation, ThrustUpOnlyReadingIsABoxBound) {
-  const auto free_thrust = load_problem("powered_descent_open_loop", {});
+  const auto free_thrust = load_problem("powered_descent_open_loop", {"thrust_up_only=false"});
   const auto up_only = load_problem("powered_descent_open_loop", {"thrust_up_only=true"});
   const DirectSolution a = solve(free_thrust, 30, Scheme::trapezoidal);
   const DirectSolution b = solve(up_only, 30, Scheme::trapezoidal);

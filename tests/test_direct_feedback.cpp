@@ -15,10 +15,11 @@
 namespace statlin {
 namespace {
 
-// The km / t reading of the weights (Q_scale = 1e-3, gain_penalty = 1e9, see
-// the configs): with the printed weights the NLP drives the gains to values the
-// grid cannot resolve.
-const std::vector<std::string> kReading = {"Q_scale=1e-3", "gain_penalty=1e9"};
+// The km / t reading of the weights with the printed mass variance (Q_scale =
+// 1e-3, gain_penalty = 1e9): it converges at N = 30 in ~130 iterations, which
+// keeps the test short; with the printed weights the gains grow without bound.
+const std::vector<std::string> kReading = {"Q_scale=1e-3", "gain_penalty=1e9",
+                                           "P0=[100,100,1,1,1600]"};
 
 TEST(DirectFeedback, ChanceConstrainedProblemConvergesWithEveryConstraintMet) {
   const ProblemInstance p = load_problem("powered_descent_chance", kReading);

@@ -60,7 +60,7 @@ TEST(MultipleShooting, DoubleIntegratorCostAndCostateConvergeAtSecondOrder) {
 }
 
 TEST(MultipleShooting, OpenLoopPoweredDescentAgreesWithCollocation) {
-  const auto p = load_problem("powered_descent_open_loop", {});
+  const auto p = load_problem("powered_descent_open_loop_as_printed", {});
   const double umin = p.config.number("umin"), umax = p.config.number("umax");
   const DirectSolution ms = shoot(p, 20);
   print("multiple shooting K = 20", ms);
@@ -82,7 +82,7 @@ TEST(MultipleShooting, OpenLoopPoweredDescentAgreesWithCollocation) {
 }
 
 TEST(MultipleShooting, SlsqpSingleShootingSolvesTheSameNlp) {
-  const auto p = load_problem("powered_descent_open_loop", {});
+  const auto p = load_problem("powered_descent_open_loop_as_printed", {});
   const DirectSolution ms = shoot(p, 10);
   print("multiple shooting K = 10", ms);
   ASSERT_TRUE(ms.summary.converged) << ms.summary.report();
@@ -102,7 +102,7 @@ TEST(MultipleShooting, SlsqpSingleShootingSolvesTheSameNlp) {
 // CVODES' relative tolerance bounds the error: unscaled, a small entry next to
 // a large state (dP_yz/du ~ 0.4 with P_yz ~ 1e4) shows the 1e-10 tolerance as 1e-6.
 TEST(MultipleShooting, ContinuityJacobianMatchesFiniteDifferences) {
-  const auto p = load_problem("powered_descent_open_loop", {});
+  const auto p = load_problem("powered_descent_open_loop_as_printed", {});
   MultipleShootingOptions o;
   o.intervals = 3;
   const InitialGuess guess = default_initial_guess(p.ocp, 4);
