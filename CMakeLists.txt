@@ -88,9 +88,20 @@ target_include_directories(statlin_direct PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(statlin_direct PUBLIC statlin_core PkgConfig::IPOPT
   PRIVATE NLopt::nlopt statlin_warnings)
 
+# ---- indirect method (shooting/): Hamiltonian flow, shooting function, KINSOL / NLopt
+add_library(statlin_shooting
+  shooting/hamiltonian.cpp
+  shooting/shooting_function.cpp
+  shooting/indirect_solver.cpp
+)
+target_include_directories(statlin_shooting PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(statlin_shooting PUBLIC statlin_core statlin_direct
+  PRIVATE NLopt::nlopt statlin_warnings)
+
 # ---- command line ----------------------------------------------------------------
 add_executable(statlin src/cli/main.cpp src/cli/commands.cpp src/cli/accessibility_command.cpp)
-target_link_libraries(statlin PRIVATE statlin_problems statlin_direct CLI11::CLI11 statlin_warnings)
+target_link_libraries(statlin PRIVATE statlin_problems statlin_direct statlin_shooting CLI11::CLI11
+  statlin_warnings)
 
 if(STATLIN_BUILD_TESTS)
   enable_testing()

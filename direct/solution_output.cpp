@@ -182,6 +182,20 @@ StoredSolution read_solution(const std::string& path) {
                               interp == "piecewise-constant" ? Interpolation::piecewise_constant
                                                              : Interpolation::piecewise_linear);
     s.guess.tf = s.tf;
+    if (j.contains("costate0") && j.contains("costate")) {
+      const auto l0 = j.at("costate0").get<std::vector<double>>();
+      const auto lam = j.at("costate").get<std::vector<std::vector<double>>>();
+      if (static_cast<int>(lam.size()) == N && !l0.empty()) {
+        s.costate0 =
+            Eigen::Map<const Eigen::VectorXd>(l0.data(), static_cast<Eigen::Index>(l0.size()));
+        s.costate.resize(static_cast<Eigen::Index>(l0.size()), N);
+        for (int k = 0; k < N; ++k) {
+          if (lam[k].size() != l0.size()) throw InputError(path + ": inconsistent costate arrays");
+          for (std::size_t i = 0; i < l0.size(); ++i)
+            s.costate(static_cast<Eigen::Index>(i), k) = lam[k][i];
+        }
+      }
+    }
   } catch (const nlohmann::json::exception& e) {
     throw InputError(path + ": missing or malformed solution key (" + std::string(e.what()) + ")");
   }

@@ -36,6 +36,9 @@ struct StoredSolution {
   double tf = 0.0;
   ControlLaw law;
   InitialGuess guess;  // states and controls on the nodes, for --init
+  // The costate on the nodes and at t = 0 (DESIGN.md §1), when the file has them.
+  Eigen::MatrixXd costate;
+  Eigen::VectorXd costate0;
 };
 StoredSolution read_solution(const std::string& path);
 

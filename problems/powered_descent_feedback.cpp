@@ -25,9 +25,12 @@ PoweredDescentFeedback<saturation>::PoweredDescentFeedback(const Config& config)
     if (!(p_level_ > 0.0 && p_level_ < 1.0)) throw InputError("config key 'p' must lie in (0, 1)");
     // Below 1/2 the margin k sqrt(v) is negative and the squared form of the
     // constraint would no longer be equivalent to it.
-    if (p_level_ < 0.5) throw InputError("config key 'p' must be at least 0.5 (p < 0.5 allows a negative margin)");
+    if (p_level_ < 0.5)
+      throw InputError("config key 'p' must be at least 0.5 (p < 0.5 allows a negative margin)");
     quantile_ = normal_quantile(p_level_);
     barrier_ = positive_from_config(config, "barrier", true);
+    // The indirect method's interior penalty on the chance constraints (DESIGN.md §1).
+    data_.control_maximisation.barrier = barrier_;
     data_.path_constraint_names = {"mean_below_max", "mean_above_min", "chance_max", "chance_min"};
   }
   data_.control_names = {"rho",   "theta", "Kn_y", "Kn_z",  "Kn_vy",

@@ -98,8 +98,8 @@ TEST(Cli, SimulateOpenLoopTrajectoryCsv) {
   st::TempDir dir;
   const std::string control = st::write_reference_control(dir);
   const std::string out = dir / "out";
-  const auto r = st::run_statlin({"simulate", "powered_descent_open_loop", "--control", control,
-                                  "--outputs", "51", "--out", out},
+  const auto r = st::run_statlin({"simulate", "powered_descent_open_loop_as_printed", "--control",
+                                  control, "--outputs", "51", "--out", out},
                                  dir);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(r.err.empty()) << r.err;
@@ -455,7 +455,7 @@ TEST(Cli, DispersionDiagonalIsAcceptedAndChangesTheResult) {
   for (int d = 0; d < 2; ++d) {
     const std::string out = dir / (d ? "ol_diagonal" : "ol_column");
     std::vector<std::string> args = {
-        "simulate", "powered_descent_open_loop", "--control", ref, "--out", out};
+        "simulate", "powered_descent_open_loop_as_printed", "--control", ref, "--out", out};
     if (d) args.insert(args.end(), {"--set", "dispersion=\"diagonal\""});
     const auto r = st::run_statlin(args, dir);
     ASSERT_EQ(r.code, 0) << r.err;

@@ -16,6 +16,7 @@
 #include "io/outputs.hpp"
 #include "montecarlo/monte_carlo.hpp"
 #include "registry.hpp"
+#include "shooting/indirect_solver.hpp"
 
 namespace statlin::cli {
 
@@ -160,10 +161,51 @@ Action add_simulate_command(CLI::App& app) {
   };
 }
 
+namespace {
+// The indirect solution in the shape the direct methods write (solution.json,
+// trajectory.csv): the extremal's samples, without the repeated interior nodes
+// of multiple shooting.
+DirectSolution direct_form(const IndirectSolution& is) {
+  DirectSolution d;
+  d.method = "indirect";
+  d.scheme = "shooting";
+  d.tf = is.tf;
+  d.cost = is.cost;
+  d.control_interpolation = Interpolation::piecewise_linear;
+  const Extremal& e = is.extremal;
+  std::vector<int> keep;
+  for (int k = 0; k < static_cast<int>(e.s.size()); ++k)
+    if (keep.empty() || e.s[k] > e.s[keep.back()]) keep.push_back(k);
+  const auto n = static_cast<Eigen::Index>(keep.size());
+  d.z.resize(e.z.rows(), n);
+  d.u.resize(e.u.rows(), n);
+  d.costate.resize(e.costate.rows(), n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    d.s.push_back(e.s[keep[k]]);
+    d.z.col(k) = e.z.col(keep[k]);
+    d.u.col(k) = e.u.col(keep[k]);
+    d.costate.col(k) = e.costate.col(keep[k]);
+  }
+  d.costate0 = is.costate0;
+  d.summary.solver = is.summary.solver;
+  d.summary.converged = is.summary.converged;
+  d.summary.termination = is.summary.termination;
+  if (!is.summary.converged && !is.summary.worst_equation_name.empty())
+    d.summary.termination += "; worst equation: " + is.summary.worst_equation_name;
+  d.summary.iterations = is.summary.iterations;
+  d.summary.wall_s = is.summary.wall_s;
+  d.summary.function_eval_s = is.summary.evaluation_s;
+  d.summary.objective = is.cost.total;
+  d.summary.constraint_violation = is.summary.residual;
+  d.summary.dual_infeasibility = 0.0;
+  return d;
+}
+}  // namespace
+
 Action add_solve_command(CLI::App& app) {
   struct Args {
     std::string config, method = "direct", scheme = "trapezoidal", init, out;
-    int nodes = 0, max_iter = 3000, print_level = 0;
+    int nodes = 0, max_iter = 3000, print_level = 0, arcs = 1;
     double max_wall = 600.0, tol = 1e-8;
     bool lbfgs = false, no_scaling = false;
     std::vector<std::string> overrides;
@@ -171,12 +213,14 @@ Action add_solve_command(CLI::App& app) {
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("solve", "solve the SL optimal control problem");
   cmd->add_option("config", a->config, "built-in problem name or TOML file")->required();
-  cmd->add_option("--method", a->method,
-                  "direct (collocation) | multiple-shooting (CVODES + IPOPT) | single-shooting "
-                  "(CVODES + NLopt SLSQP)");
+  cmd->add_option(
+      "--method", a->method,
+      "direct (collocation) | indirect (Pontryagin shooting, KINSOL) | multiple-shooting "
+      "(CVODES + IPOPT) | single-shooting (CVODES + NLopt SLSQP)");
   cmd->add_option("--nodes", a->nodes,
                   "grid nodes (default: the config's `nodes`; 41 for shooting)");
   cmd->add_option("--scheme", a->scheme, "trapezoidal | hermite-simpson");
+  cmd->add_option("--arcs", a->arcs, "indirect: shooting arcs K (1: single shooting)");
   cmd->add_option("--init", a->init, "start from a solution.json");
   cmd->add_option("--max-iter", a->max_iter, "NLP iteration limit");
   cmd->add_option("--max-wall", a->max_wall, "NLP time limit in seconds");
@@ -190,15 +234,18 @@ Action add_solve_command(CLI::App& app) {
   return [a] {
     ProblemInstance problem = load_problem(a->config, a->overrides);
     const bool shooting = a->method == "multiple-shooting" || a->method == "single-shooting";
-    if (a->method != "direct" && !shooting)
+    const bool indirect = a->method == "indirect";
+    if (a->method != "direct" && !shooting && !indirect)
       throw InputError(
           "--method '" + a->method +
-          "' is not available (available: direct, multiple-shooting, single-shooting)");
+          "' is not available (available: direct, indirect, multiple-shooting, single-shooting)");
+    if (a->arcs < 1) throw InputError("--arcs must be at least 1");
     DirectOptions options;
     // Shooting integrates every interval with sensitivities: 40 intervals unless asked.
-    options.nodes = a->nodes > 0 ? a->nodes
-                    : shooting   ? 41
-                                 : static_cast<int>(problem.config.integer("nodes"));
+    // The indirect method without --init starts from a collocation on 41 nodes.
+    options.nodes = a->nodes > 0             ? a->nodes
+                    : (shooting || indirect) ? 41
+                                             : static_cast<int>(problem.config.integer("nodes"));
     if (options.nodes < 3) throw InputError("--nodes must be at least 3");
     if (a->scheme == "trapezoidal")
       options.scheme = Scheme::trapezoidal;
@@ -215,8 +262,10 @@ Action add_solve_command(CLI::App& app) {
     options.ipopt.user_scaling = !a->no_scaling;
     options.ipopt.print_level = a->print_level;
     std::optional<InitialGuess> guess;
+    std::optional<StoredSolution> stored_init;
     if (!a->init.empty()) {
       StoredSolution stored = read_solution(a->init);
+      stored_init = stored;
       if (stored.problem != problem.entry.name)
         throw InputError(a->init + ": a solution of '" + stored.problem + "', not '" +
                          problem.entry.name + "'");
@@ -227,7 +276,48 @@ Action add_solve_command(CLI::App& app) {
     }
     const InitialGuess* start = guess ? &*guess : nullptr;
     DirectSolution sol;
-    if (a->method == "direct") {
+    nlohmann::json indirect_json;
+    if (indirect) {
+      IndirectGuess ig;
+      std::string origin;
+      if (stored_init && stored_init->costate0.size() == problem.ocp->nz()) {
+        ig.costate0 = stored_init->costate0;
+        ig.tf = stored_init->tf;
+        ig.s = stored_init->guess.s;
+        ig.z = stored_init->guess.z;
+        ig.u = guess->u;
+        ig.costate = stored_init->costate;
+        origin = a->init;
+      } else {
+        if (stored_init)
+          throw InputError(a->init + ": no costate0 to start the indirect method from");
+        const DirectSolution direct = solve_collocation(problem.ocp, options, nullptr);
+        if (!direct.summary.converged)
+          throw SolverError(
+              "the collocation that initialises the indirect method did not converge (" +
+              direct.summary.termination + ")");
+        ig = guess_from_direct(direct);
+        origin = "collocation, " + std::to_string(options.nodes) + " nodes";
+      }
+      IndirectOptions io;
+      io.shooting.arcs = a->arcs;
+      io.newton.max_wall_s = a->max_wall;
+      const IndirectSolution is = solve_indirect(problem.ocp, ig, io);
+      sol = direct_form(is);
+      indirect_json = {{"initialisation", origin},
+                       {"arcs", a->arcs},
+                       {"unknowns", is.unknown_names},
+                       {"equations", is.equation_names},
+                       {"shooting_residual", to_json_array(is.residual)},
+                       {"residual_history", is.summary.residual_history},
+                       {"newton_iterations", is.summary.iterations},
+                       {"kinsol_runs", is.summary.kinsol_runs},
+                       {"jacobian_evaluations", is.summary.jacobian_evaluations},
+                       {"recoverable_failures", is.summary.recoverable_failures},
+                       {"scaled_residual", is.summary.scaled_residual},
+                       {"worst_equation", is.summary.worst_equation_name},
+                       {"report", is.summary.report()}};
+    } else if (a->method == "direct") {
       sol = solve_collocation(problem.ocp, options, start);
     } else if (a->method == "multiple-shooting") {
       MultipleShootingOptions ms;
@@ -238,8 +328,9 @@ Action add_solve_command(CLI::App& app) {
       sol = solve_single_shooting_nlopt(problem.ocp, options.nodes - 1, 1e-10, a->max_iter, start);
     }
     const SolutionChecks checks = check_solution(problem.ocp, sol);
-    const nlohmann::json j = solution_json(*problem.ocp, sol, checks, problem.entry.name,
-                                           problem.config.to_json(), problem.config.to_toml());
+    nlohmann::json j = solution_json(*problem.ocp, sol, checks, problem.entry.name,
+                                     problem.config.to_json(), problem.config.to_toml());
+    if (indirect) j["indirect"] = indirect_json;
     ensure_directory(a->out);
     const std::filesystem::path dir(a->out);
     write_file_atomically((dir / "solution.json").string(), j.dump(2) + "\n");
@@ -252,8 +343,9 @@ Action add_solve_command(CLI::App& app) {
         sol.tf, sol.cost.total, sol.cost.fuel, sol.cost.terminal_cov, sol.cost.running_cov,
         sol.cost.regularization);
     if (!sol.summary.converged) {
-      std::cerr << "statlin: the NLP did not converge (" << sol.summary.termination
-                << "); diagnostics in " << (dir / "solution.json").string() << "\n";
+      std::cerr << "statlin: " << (indirect ? "the shooting" : "the NLP") << " did not converge ("
+                << sol.summary.termination << "); diagnostics in "
+                << (dir / "solution.json").string() << "\n";
       return 1;
     }
     return 0;

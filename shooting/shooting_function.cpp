@@ -1,0 +1,589 @@
+#include "shooting/shooting_function.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <functional>
+#include <sstream>
+#include <utility>
+
+#include "core/errors.hpp"
+#include "integrators/sundials_handles.hpp"
+
+namespace statlin {
+
+namespace {
+
+// What the CVODES callbacks of one arc see. The control u*(Y) is cached with
+// the Y it belongs to (CVODES evaluates the right-hand side, its Jacobian and
+// the sensitivity right-hand side at the same Y), and so is the flow Jacobian.
+struct FlowCallback {
+  const Hamiltonian* h = nullptr;
+  HamiltonianData* d = nullptr;
+  int ny = 0;
+  double tf = 1.0;
+  int tf_sensitivity = -1;  // index of the tf sensitivity, or -1
+  Eigen::VectorXd u;        // warm start, then u*(u_at)
+  Eigen::VectorXd u_at, J_at, dY;
+  bool u_valid = false, J_valid = false;
+  Eigen::MatrixXd J;  // dY'/dY per unit time, at J_at
+  // The last recoverable failure inside a callback, and a fatal one.
+  std::string failure;
+  double failure_s = std::nan("");
+  std::exception_ptr fatal;
+  std::string cvodes_message;
+
+  static bool same(const Eigen::VectorXd& a, const double* b) {
+    return std::memcmp(a.data(), b, sizeof(double) * a.size()) == 0;
+  }
+  void control_at(const double* Y) {
+    if (u_valid && same(u_at, Y)) return;
+    u_valid = false;
+    h->maximise(Y, Y + ny / 2, u.data(), *d);
+    u_at = Eigen::Map<const Eigen::VectorXd>(Y, ny);
+    u_valid = true;
+  }
+  void jacobian_at(const double* Y) {
+    control_at(Y);
+    if (J_valid && same(J_at, Y)) return;
+    J_valid = false;
+    h->flow_jacobian(Y, u.data(), dY.data(), J.data(), nullptr, *d);
+    J_at = u_at;
+    J_valid = true;
+  }
+  // A failure CVODES may recover from by a smaller step (positive return).
+  int recoverable(double s, const std::string& why) {
+    failure = why;
+    failure_s = s;
+    return 1;
+  }
+};
+
+template <class Body>
+int guarded(FlowCallback& c, double s, Body body) {
+  try {
+    return body();
+  } catch (const SolverError& e) {
+    return c.recoverable(s, e.what());
+  } catch (...) {
+    c.fatal = std::current_exception();
+    return -1;
+  }
+}
+
+int flow_rhs(realtype s, N_Vector y, N_Vector ydot, void* user) {
+  auto& c = *static_cast<FlowCallback*>(user);
+  return guarded(c, s, [&] {
+    const double* Y = N_VGetArrayPointer(y);
+    double* out = N_VGetArrayPointer(ydot);
+    c.control_at(Y);
+    c.h->flow(Y, c.u.data(), out, *c.d);
+    bool finite = true;
+    for (int i = 0; i < c.ny; ++i) {
+      out[i] *= c.tf;
+      finite = finite && std::isfinite(out[i]);
+    }
+    return finite ? 0 : c.recoverable(s, "the state-costate right-hand side is not finite");
+  });
+}
+
+int flow_jac(realtype s, N_Vector y, N_Vector, SUNMatrix Jac, void* user, N_Vector, N_Vector,
+             N_Vector) {
+  auto& c = *static_cast<FlowCallback*>(user);
+  return guarded(c, s, [&] {
+    c.jacobian_at(N_VGetArrayPointer(y));
+    Eigen::Map<Eigen::MatrixXd>(SM_DATA_D(Jac), c.ny, c.ny) = c.tf * c.J;
+    return c.J.allFinite() ? 0 : c.recoverable(s, "the flow Jacobian is not finite");
+  });
+}
+
+// s_i' = tf J s_i, plus the flow (F, -dH~/dz) itself for the tf sensitivity.
+int flow_sens_rhs(int Ns, realtype s, N_Vector y, N_Vector, N_Vector* yS, N_Vector* ySdot,
+                  void* user, N_Vector, N_Vector) {
+  auto& c = *static_cast<FlowCallback*>(user);
+  return guarded(c, s, [&] {
+    c.jacobian_at(N_VGetArrayPointer(y));
+    const int n = c.ny;
+    for (int i = 0; i < Ns; ++i) {
+      const Eigen::Map<const Eigen::VectorXd> si(N_VGetArrayPointer(yS[i]), n);
+      Eigen::Map<Eigen::VectorXd> out(N_VGetArrayPointer(ySdot[i]), n);
+      out.noalias() = c.tf * (c.J * si);
+      if (i == c.tf_sensitivity) out += c.dY;  // the flow at y, from jacobian_at
+      if (!out.allFinite())
+        return c.recoverable(s, "the sensitivity right-hand side is not finite");
+    }
+    return 0;
+  });
+}
+
+void error_handler(int, const char* module, const char* function, char* msg, void* user) {
+  auto& c = *static_cast<FlowCallback*>(user);
+  c.cvodes_message = std::string(module) + "/" + function + ": " + msg;
+}
+
+void check(int flag, const char* call) {
+  if (flag < 0) throw SolverError(std::string("CVODES set-up failed in ") + call);
+}
+
+std::string format_time(double t) {
+  std::ostringstream s;
+  s.precision(6);
+  s << t;
+  return s.str();
+}
+
+}  // namespace
+
+struct ShootingFunction::Workspace {
+  explicit Workspace(const Ocp& ocp) : data(ocp) {}
+  sundials::Context context;
+  HamiltonianData data;
+  FlowCallback callback;
+};
+
+namespace {
+
+// One arc [s0, s1] of the flow from Y0 with sensitivities S0 (ny x Ns, may be
+// empty); `at_output(s, Y)` is called at each of `outputs` (increasing, in
+// (s0, s1]), then Y and S hold the values at s1.
+struct ArcRequest {
+  int arc = 0;
+  double s0 = 0.0, s1 = 1.0;
+  std::vector<double> outputs;
+  std::function<void(double, const double*)> at_output;
+};
+
+}  // namespace
+
+ShootingFunction::ShootingFunction(std::shared_ptr<const Ocp> ocp, ShootingOptions options)
+    : ocp_(std::move(ocp)),
+      options_(std::move(options)),
+      hamiltonian_(ocp_, options_.maximisation.value_or(ocp_->data().control_maximisation)) {
+  const ProblemData& d = ocp_->data();
+  nz_ = ocp_->nz();
+  nu_ = ocp_->nu();
+  K_ = options_.arcs;
+  if (K_ < 1) throw InputError("--arcs must be at least 1");
+  if (!(options_.rtol > 0.0) || !(options_.atol > 0.0))
+    throw InputError("shooting tolerances must be positive");
+  free_tf_ = d.tf.free;
+  tf_fixed_ = d.tf.value;
+  n_ = nz_ + 2 * nz_ * (K_ - 1) + (free_tf_ ? 1 : 0);
+  z0_ = ocp_->initial_state();
+  target_fixed_.assign(nz_, false);
+  target_value_ = Eigen::VectorXd::Zero(nz_);
+  for (const auto& t : d.target) {
+    if (t.index < 0 || t.index >= nz_) throw InputError("target component out of range");
+    target_fixed_[t.index] = true;
+    target_value_(t.index) = t.value;
+  }
+  u_start_ = d.u_guess.replicate(1, K_);
+  typical_y_.resize(2 * nz_);
+  for (int i = 0; i < nz_; ++i) {
+    typical_y_(i) = std::max({1.0, std::abs(z0_(i)), std::abs(target_value_(i))});
+    typical_y_(nz_ + i) = 1.0;
+  }
+  typical_x_ = Eigen::VectorXd::Ones(n_);
+  if (free_tf_) typical_x_(n_ - 1) = std::max(1.0, d.tf.value);
+
+  const std::vector<std::string> cols = ocp_->state_column_names();
+  for (int i = 0; i < nz_; ++i) unknown_names_.push_back("lambda_" + cols[i] + "(0)");
+  for (int k = 1; k < K_; ++k) {
+    const std::string at = " at node " + std::to_string(k);
+    for (int i = 0; i < nz_; ++i) unknown_names_.push_back(cols[i] + at);
+    for (int i = 0; i < nz_; ++i) unknown_names_.push_back("lambda_" + cols[i] + at);
+  }
+  if (free_tf_) unknown_names_.push_back("tf");
+  for (int k = 1; k < K_; ++k) {
+    const std::string at = " at node " + std::to_string(k);
+    for (int i = 0; i < nz_; ++i) equation_names_.push_back("continuity of " + cols[i] + at);
+    for (int i = 0; i < nz_; ++i) equation_names_.push_back("continuity of lambda_" + cols[i] + at);
+  }
+  for (int i = 0; i < nz_; ++i)
+    equation_names_.push_back(target_fixed_[i] ? cols[i] + "(tf) = target"
+                                               : "lambda_" + cols[i] + "(tf) = -dPhi/d" + cols[i]);
+  if (free_tf_) equation_names_.push_back("H(tf) = 0");
+
+  work_ = std::make_unique<Workspace>(*ocp_);
+  FlowCallback& c = work_->callback;
+  c.h = &hamiltonian_;
+  c.d = &work_->data;
+  c.ny = 2 * nz_;
+  c.u.resize(nu_);
+  c.dY.resize(2 * nz_);
+  c.J.resize(2 * nz_, 2 * nz_);
+}
+
+ShootingFunction::~ShootingFunction() = default;
+
+std::vector<double> Extremal::t() const {
+  std::vector<double> out(s.size());
+  for (std::size_t i = 0; i < s.size(); ++i) out[i] = s[i] * tf;
+  return out;
+}
+
+double ShootingFunction::tf(const Eigen::VectorXd& x) const {
+  return free_tf_ ? x(n_ - 1) : tf_fixed_;
+}
+
+void ShootingFunction::check_size(const Eigen::VectorXd& x) const {
+  if (x.size() != n_)
+    throw InputError("shooting unknowns: expected " + std::to_string(n_) + " values, got " +
+                     std::to_string(x.size()));
+}
+
+void ShootingFunction::set_control_guess(const Eigen::VectorXd& u) {
+  if (u.size() != nu_) throw InputError("control guess has the wrong size");
+  u_start_ = u.replicate(1, K_);
+}
+
+void ShootingFunction::set_control_guess(const std::vector<double>& s, const Eigen::MatrixXd& u) {
+  if (u.rows() != nu_ || static_cast<int>(s.size()) != u.cols() || s.empty())
+    throw InputError("control guess has the wrong shape");
+  for (int k = 0; k < K_; ++k) {
+    const double sk = node_s(k);
+    std::size_t j = 0;
+    while (j + 2 < s.size() && s[j + 1] < sk) ++j;
+    if (s.size() == 1) {
+      u_start_.col(k) = u.col(0);
+    } else {
+      const double w = std::clamp((sk - s[j]) / (s[j + 1] - s[j]), 0.0, 1.0);
+      u_start_.col(k) = (1 - w) * u.col(j) + w * u.col(j + 1);
+    }
+  }
+}
+
+void ShootingFunction::set_typical_magnitudes(const Eigen::VectorXd& x) {
+  check_size(x);
+  typical_x_ = x.cwiseAbs().cwiseMax(1.0);
+  for (int i = 0; i < nz_; ++i) {
+    typical_y_(i) = std::max({1.0, std::abs(z0_(i)), std::abs(target_value_(i))});
+    typical_y_(nz_ + i) = std::max(1.0, std::abs(x(i)));
+  }
+  for (int k = 1; k < K_; ++k)
+    for (int i = 0; i < 2 * nz_; ++i)
+      typical_y_(i) = std::max(typical_y_(i), std::abs(x(node_index(k) + i)));
+}
+
+namespace {
+
+// Integrates one arc with CVODES (handles created in order, destroyed in reverse).
+long integrate_arc(const ShootingOptions& options, SUNContext ctx, FlowCallback& cb,
+                   const Eigen::VectorXd& typical_y, Eigen::VectorXd& Y, Eigen::MatrixXd& S,
+                   std::vector<double> pbar, const ArcRequest& request) {
+  const int ny = static_cast<int>(Y.size());
+  const int Ns = static_cast<int>(S.cols());
+  sundials::Vector y = sundials::make_vector(ny, ctx);
+  Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(y.get()), ny) = Y;
+  sundials::VectorArray yS(Ns, y.get());
+  for (int i = 0; i < Ns; ++i)
+    Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(yS[i]), ny) = S.col(i);
+  sundials::Vector atol = sundials::make_vector(ny, ctx);
+  sundials::VectorArray sens_atol;
+  Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(atol.get()), ny) = options.atol * typical_y;
+  sundials::Matrix A(SUNDenseMatrix(ny, ny, ctx));
+  sundials::LinearSolver LS(SUNLinSol_Dense(y.get(), A.get(), ctx));
+  sundials::CvodeMemory cvode(CVodeCreate(options.bdf ? CV_BDF : CV_ADAMS, ctx));
+  void* mem = cvode.get();
+  check(CVodeInit(mem, flow_rhs, request.s0, y.get()), "CVodeInit");
+  check(CVodeSetUserData(mem, &cb), "CVodeSetUserData");
+  check(CVodeSetErrHandlerFn(mem, error_handler, &cb), "CVodeSetErrHandlerFn");
+  check(CVodeSVtolerances(mem, options.rtol, atol.get()), "CVodeSVtolerances");
+  check(CVodeSetLinearSolver(mem, LS.get(), A.get()), "CVodeSetLinearSolver");
+  check(CVodeSetJacFn(mem, flow_jac), "CVodeSetJacFn");
+  check(CVodeSetMaxNumSteps(mem, options.max_steps), "CVodeSetMaxNumSteps");
+  check(CVodeSetStopTime(mem, request.s1), "CVodeSetStopTime");
+  if (Ns > 0) {
+    check(CVodeSensInit(mem, Ns, CV_STAGGERED, flow_sens_rhs, yS.get()), "CVodeSensInit");
+    check(CVodeSetSensParams(mem, nullptr, pbar.data(), nullptr), "CVodeSetSensParams");
+    // abstol of sensitivity i: sensitivity_rtol times the state's typical
+    // magnitudes over the unknown's (CVODES' own EE rule, at the looser tolerance).
+    sens_atol = sundials::VectorArray(Ns, y.get());
+    for (int i = 0; i < Ns; ++i)
+      Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(sens_atol[i]), ny) =
+          (options.sensitivity_rtol / pbar[i]) * typical_y;
+    check(CVodeSensSVtolerances(mem, options.sensitivity_rtol, sens_atol.get()),
+          "CVodeSensSVtolerances");
+    check(CVodeSetSensErrCon(mem, SUNTRUE), "CVodeSetSensErrCon");
+  }
+  cb.failure.clear();
+  cb.failure_s = std::nan("");
+  cb.cvodes_message.clear();
+  double s_now = request.s0;
+  for (double target : request.outputs) {
+    if (target > s_now) {
+      realtype reached = s_now;
+      const int flag = CVode(mem, target, y.get(), &reached, CV_NORMAL);
+      if (cb.fatal) std::rethrow_exception(std::exchange(cb.fatal, nullptr));
+      if (flag < 0) {
+        std::ostringstream msg;
+        char* name = CVodeGetReturnFlagName(flag);  // malloc'ed by SUNDIALS: ours to free
+        msg << "CVODES failed on arc " << request.arc << " at t = " << format_time(reached * cb.tf)
+            << " s: " << name;
+        std::free(name);
+        if (!cb.failure.empty())
+          msg << " (at t = " << format_time(cb.failure_s * cb.tf) << " s: " << cb.failure << ")";
+        else if (!cb.cvodes_message.empty())
+          msg << " (" << cb.cvodes_message << ")";
+        throw SolverError(msg.str());
+      }
+      s_now = target;
+    }
+    if (request.at_output) request.at_output(target, N_VGetArrayPointer(y.get()));
+  }
+  Y = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(y.get()), ny);
+  if (Ns > 0) {
+    realtype reached;
+    check(CVodeGetSens(mem, &reached, yS.get()), "CVodeGetSens");
+    for (int i = 0; i < Ns; ++i)
+      S.col(i) = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(yS[i]), ny);
+  }
+  long steps = 0;
+  CVodeGetNumSteps(mem, &steps);
+  return steps;
+}
+
+}  // namespace
+
+void ShootingFunction::evaluate(const Eigen::VectorXd& x, Eigen::VectorXd& S) {
+  evaluate_impl(x, S, nullptr);
+}
+
+void ShootingFunction::evaluate(const Eigen::VectorXd& x, Eigen::VectorXd& S, Eigen::MatrixXd& J) {
+  evaluate_impl(x, S, &J);
+}
+
+void ShootingFunction::evaluate_impl(const Eigen::VectorXd& x, Eigen::VectorXd& S,
+                                     Eigen::MatrixXd* J) {
+  check_size(x);
+  if (!x.allFinite()) throw SolverError("the shooting unknowns are not finite");
+  const double T = tf(x);
+  if (!(T > 0.0)) throw SolverError("the final time must be positive, got tf = " + format_time(T));
+  const int nz = nz_, ny = 2 * nz_;
+  FlowCallback& cb = work_->callback;
+  cb.tf = T;
+  S.resize(n_);
+  if (J != nullptr) J->setZero(n_, n_);
+  Eigen::MatrixXd u_found = u_start_;
+  Eigen::VectorXd Y(ny);
+  Y << z0_, x.head(nz);
+  long steps = 0;
+  for (int k = 0; k < K_; ++k) {
+    // Columns of this arc's initial unknowns: lambda(0) for the first arc, Y_k after.
+    const int first_col = k == 0 ? 0 : node_index(k);
+    const int n_init = k == 0 ? nz : ny;
+    Eigen::MatrixXd sens;
+    std::vector<double> pbar;
+    cb.tf_sensitivity = -1;
+    if (J != nullptr) {
+      const int Ns = n_init + (free_tf_ ? 1 : 0);
+      sens = Eigen::MatrixXd::Zero(ny, Ns);
+      for (int i = 0; i < n_init; ++i) {
+        sens(ny - n_init + i, i) = 1.0;
+        pbar.push_back(typical_x_(first_col + i));
+      }
+      if (free_tf_) {
+        cb.tf_sensitivity = n_init;
+        pbar.push_back(typical_x_(n_ - 1));
+      }
+    } else {
+      sens.resize(ny, 0);
+    }
+    cb.u = u_start_.col(k);
+    cb.u_valid = cb.J_valid = false;
+    const double s0 = node_s(k), s1 = node_s(k + 1);
+    try {
+      cb.control_at(Y.data());
+    } catch (const ControlMaximisationError& e) {
+      throw SolverError("no control maximiser at t = " + format_time(s0 * T) + " s (start of arc " +
+                        std::to_string(k) + "): " + e.what());
+    }
+    u_found.col(k) = cb.u;
+    ArcRequest request;
+    request.arc = k;
+    request.s0 = s0;
+    request.s1 = s1;
+    request.outputs = {s1};
+    steps += integrate_arc(options_, work_->context, cb, typical_y_, Y, sens, pbar, request);
+
+    if (k + 1 < K_) {
+      // Continuity at node k+1: Y_{k+1}^- - Y_{k+1}.
+      const int row = k * ny;
+      const int next = node_index(k + 1);
+      S.segment(row, ny) = Y - x.segment(next, ny);
+      if (J != nullptr) {
+        J->block(row, first_col, ny, n_init) = sens.leftCols(n_init);
+        if (free_tf_) J->block(row, n_ - 1, ny, 1) = sens.col(n_init);
+        J->block(row, next, ny, ny) -= Eigen::MatrixXd::Identity(ny, ny);
+      }
+      Y = x.segment(next, ny);
+      continue;
+    }
+
+    // Terminal conditions at the end of the last arc.
+    const int row = (K_ - 1) * ny;
+    const Eigen::VectorXd zf = Y.head(nz), lf = Y.tail(nz);
+    Eigen::VectorXd phi_z(nz);
+    ocp_->terminal_cost_gradient(zf.data(), phi_z.data());
+    Eigen::MatrixXd dT = Eigen::MatrixXd::Zero(nz + (free_tf_ ? 1 : 0), ny);
+    Eigen::MatrixXd phi_zz;
+    if (J != nullptr) {
+      phi_zz.resize(nz, nz);
+      ocp_->terminal_cost_hessian(zf.data(), phi_zz.data());
+    }
+    for (int i = 0; i < nz; ++i) {
+      if (target_fixed_[i]) {
+        S(row + i) = zf(i) - target_value_(i);
+        dT(i, i) = 1.0;
+      } else {
+        S(row + i) = lf(i) + phi_z(i);
+        dT(i, nz + i) = 1.0;
+        if (J != nullptr) dT.row(i).head(nz) += phi_zz.row(i);
+      }
+    }
+    if (free_tf_) {
+      // H~(tf) = 0; dH~/du = 0 at u*, so dH~/dY = (dH~/dz, F).
+      try {
+        cb.control_at(Y.data());
+      } catch (const ControlMaximisationError& e) {
+        throw SolverError("no control maximiser at tf = " + format_time(T) + " s: " + e.what());
+      }
+      HamiltonianData& d = work_->data;
+      S(row + nz) = hamiltonian_.gradient(zf.data(), lf.data(), cb.u.data(), d);
+      dT.row(nz).head(nz) = d.Hz.transpose();
+      dT.row(nz).tail(nz) = d.F.transpose();
+    }
+    if (J != nullptr) {
+      const int rows = static_cast<int>(dT.rows());
+      J->block(row, first_col, rows, n_init).noalias() = dT * sens.leftCols(n_init);
+      if (free_tf_) J->block(row, n_ - 1, rows, 1).noalias() = dT * sens.col(n_init);
+    }
+  }
+  if (!S.allFinite()) throw SolverError("the shooting function is not finite");
+  if (J != nullptr && !J->allFinite()) throw SolverError("the shooting Jacobian is not finite");
+  u_start_ = u_found;
+  last_steps_ = steps;
+}
+
+void ShootingFunction::set_tolerances(double rtol, double atol) {
+  if (!(rtol > 0.0) || !(atol > 0.0)) throw InputError("shooting tolerances must be positive");
+  options_.rtol = rtol;
+  options_.atol = atol;
+}
+
+Eigen::VectorXd ShootingFunction::unknowns(const Eigen::VectorXd& costate0, double tf) {
+  if (costate0.size() != nz_) throw InputError("costate0 has the wrong size");
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n_);
+  x.head(nz_) = costate0;
+  if (free_tf_) x(n_ - 1) = tf;
+  const double T = free_tf_ ? tf : tf_fixed_;
+  if (K_ == 1) return x;
+  if (!(T > 0.0)) throw InputError("the final time must be positive");
+  FlowCallback& cb = work_->callback;
+  cb.tf = T;
+  cb.tf_sensitivity = -1;
+  Eigen::VectorXd Y(2 * nz_);
+  Y << z0_, costate0;
+  Eigen::MatrixXd none(2 * nz_, 0);
+  for (int k = 0; k + 1 < K_; ++k) {
+    cb.u = u_start_.col(k);
+    cb.u_valid = cb.J_valid = false;
+    try {
+      cb.control_at(Y.data());
+    } catch (const ControlMaximisationError& e) {
+      throw SolverError("no control maximiser at t = " + format_time(node_s(k) * T) +
+                        " s: " + e.what());
+    }
+    ArcRequest request;
+    request.arc = k;
+    request.s0 = node_s(k);
+    request.s1 = node_s(k + 1);
+    request.outputs = {request.s1};
+    integrate_arc(options_, work_->context, cb, typical_y_, Y, none, {}, request);
+    x.segment(node_index(k + 1), 2 * nz_) = Y;
+    if (k + 2 < K_) u_start_.col(k + 1) = cb.u;
+  }
+  return x;
+}
+
+Eigen::VectorXd ShootingFunction::unknowns(const Eigen::VectorXd& costate0, double tf,
+                                           const std::vector<double>& s, const Eigen::MatrixXd& z,
+                                           const Eigen::MatrixXd& costate) const {
+  if (costate0.size() != nz_) throw InputError("costate0 has the wrong size");
+  if (z.rows() != nz_ || costate.rows() != nz_ || z.cols() != static_cast<int>(s.size()) ||
+      costate.cols() != z.cols() || s.size() < 2)
+    throw InputError("the trajectory guess has the wrong shape");
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n_);
+  x.head(nz_) = costate0;
+  if (free_tf_) x(n_ - 1) = tf;
+  for (int k = 1; k < K_; ++k) {
+    const double sk = node_s(k);
+    std::size_t j = 0;
+    while (j + 2 < s.size() && s[j + 1] < sk) ++j;
+    const double w = std::clamp((sk - s[j]) / (s[j + 1] - s[j]), 0.0, 1.0);
+    x.segment(node_index(k), nz_) = (1 - w) * z.col(j) + w * z.col(j + 1);
+    x.segment(node_index(k) + nz_, nz_) = (1 - w) * costate.col(j) + w * costate.col(j + 1);
+  }
+  return x;
+}
+
+Extremal ShootingFunction::extremal(const Eigen::VectorXd& x, int points_per_arc) {
+  check_size(x);
+  if (points_per_arc < 2) throw InputError("an extremal needs at least 2 points per arc");
+  const double T = tf(x);
+  if (!(T > 0.0)) throw SolverError("the final time must be positive");
+  const int nz = nz_, ny = 2 * nz_;
+  FlowCallback& cb = work_->callback;
+  cb.tf = T;
+  cb.tf_sensitivity = -1;
+  HamiltonianData& d = work_->data;
+  Extremal e;
+  e.tf = T;
+  const int M = K_ * points_per_arc;
+  e.z.resize(nz, M);
+  e.costate.resize(nz, M);
+  e.u.resize(nu_, M);
+  e.hamiltonian.resize(M);
+  int col = 0;
+  auto record = [&](int k, double s, const double* Y) {
+    try {
+      cb.control_at(Y);
+    } catch (const ControlMaximisationError& err) {
+      throw SolverError("no control maximiser at t = " + format_time(s * T) + " s: " + err.what());
+    }
+    e.s.push_back(s);
+    e.arc.push_back(k);
+    e.z.col(col) = Eigen::Map<const Eigen::VectorXd>(Y, nz);
+    e.costate.col(col) = Eigen::Map<const Eigen::VectorXd>(Y + nz, nz);
+    e.u.col(col) = cb.u;
+    e.hamiltonian(col) = hamiltonian_.value(Y, Y + nz, cb.u.data(), d);
+    ++col;
+  };
+  Eigen::MatrixXd none(ny, 0);
+  for (int k = 0; k < K_; ++k) {
+    Eigen::VectorXd Y(ny);
+    if (k == 0)
+      Y << z0_, x.head(nz);
+    else
+      Y = x.segment(node_index(k), ny);
+    cb.u = u_start_.col(k);
+    cb.u_valid = cb.J_valid = false;
+    const double s0 = node_s(k), s1 = node_s(k + 1);
+    record(k, s0, Y.data());
+    ArcRequest request;
+    request.arc = k;
+    request.s0 = s0;
+    request.s1 = s1;
+    for (int i = 1; i < points_per_arc; ++i)
+      request.outputs.push_back(i + 1 == points_per_arc ? s1
+                                                        : s0 + (s1 - s0) * static_cast<double>(i) /
+                                                                   (points_per_arc - 1));
+    request.at_output = [&](double s, const double* Yp) { record(k, s, Yp); };
+    integrate_arc(options_, work_->context, cb, typical_y_, Y, none, {}, request);
+  }
+  return e;
+}
+
+}  // namespace statlin

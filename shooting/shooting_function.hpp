@@ -1,0 +1,145 @@
+#pragma once
+// The shooting function of the indirect method (DESIGN.md §1) for single and
+// K-arc multiple shooting, in normalised time s = t / tf with arcs
+// [s_k, s_{k+1}], s_k = k / K.
+//
+// Unknowns  x = [lambda(0) (nz), Y_1, ..., Y_{K-1} (2 nz each, Y = (z, lambda)), tf (if free)].
+// Equations S(x) = [ continuity Y_k^- - Y_k            at each interior node k,
+//                    z_i(tf) - target_i                for each target component i,
+//                    lambda_j(tf) + dPhi/dz_j(z(tf))   for every other component j,
+//                    H~(tf)                            if tf is free ],
+// in this order (as many equations as unknowns). Y_k^- is the end of arc
+// k-1, integrated by CVODES from (z0, lambda(0)) or Y_{k-1} under Y' = tf
+// (F, -dH~/dz) at u*(Y). The Jacobian comes from CVODES forward sensitivities
+// of the flow with respect to each arc's initial values and tf (whose
+// sensitivity equation gains the term (F, -dH~/dz) itself, tf being a factor of
+// the normalised flow), chained with the derivatives of the terminal
+// conditions (the Hessian of Phi for the transversality rows; (dH~/dz, F) for
+// H~(tf), dH~/du vanishing at u*).
+//
+// A ShootingFunction is the "data" of the Crocoddyl split: it owns its CVODES
+// workspace and the control warm starts, one per thread; the Ocp is shared.
+#include <Eigen/Dense>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "model/problem_data.hpp"
+#include "ocp/ocp.hpp"
+#include "shooting/hamiltonian.hpp"
+
+namespace statlin {
+
+struct ShootingOptions {
+  int arcs = 1;  // K: 1 for single shooting
+  // Adams by default: at rtol ~ 1e-10 its high orders take about half the steps
+  // of BDF on Problem 5 (687 against 1152 over 20 s). Flows with large feedback
+  // gains (Problem 7) can be stiff: use BDF there. Either way CVODES' Newton
+  // iteration uses the exact flow Jacobian.
+  bool bdf = false;
+  double rtol = 1e-10;
+  // Absolute tolerance per component of Y: atol times its typical magnitude
+  // (set_typical_magnitudes; by default max(1, |z0_i|) and 1 for the costates).
+  double atol = 1e-10;
+  long max_steps = 100000;  // per arc
+  // The sensitivities take part in CVODES' error test with their own, looser
+  // relative tolerance (Newton needs far less accuracy from its Jacobian than
+  // from S). Without any error control on them they are wrong wherever the
+  // state alone allows long steps (a state at rest while its sensitivities grow).
+  double sensitivity_rtol = 1e-8;
+  // The control maximisation; by default the one the problem declares.
+  std::optional<ControlMaximisation> maximisation;
+};
+
+// An extremal sampled on a grid (for output, diagnostics and tests). Arcs are
+// sampled separately, so an interior node appears twice (end of one arc, start
+// of the next); at a solution the two agree.
+struct Extremal {
+  double tf = 0.0;
+  std::vector<double> s;        // normalised times
+  std::vector<int> arc;         // the arc of each sample
+  Eigen::MatrixXd z;            // nz x M
+  Eigen::MatrixXd costate;      // nz x M
+  Eigen::MatrixXd u;            // nu x M, u*(z, lambda)
+  Eigen::VectorXd hamiltonian;  // H~ at each sample
+  std::vector<double> t() const;
+};
+
+class ShootingFunction {
+ public:
+  explicit ShootingFunction(std::shared_ptr<const Ocp> ocp, ShootingOptions options = {});
+  ~ShootingFunction();
+  ShootingFunction(const ShootingFunction&) = delete;
+  ShootingFunction& operator=(const ShootingFunction&) = delete;
+
+  const Hamiltonian& hamiltonian() const { return hamiltonian_; }
+  const ShootingOptions& options() const { return options_; }
+  int size() const { return n_; }  // unknowns = equations
+  int arcs() const { return K_; }
+  bool free_tf() const { return free_tf_; }
+  int tf_index() const { return free_tf_ ? n_ - 1 : -1; }
+  // First unknown of interior node k = 1..K-1: (z_k, lambda_k).
+  int node_index(int k) const { return nz_ + 2 * nz_ * (k - 1); }
+  double node_s(int k) const { return static_cast<double>(k) / K_; }
+  const std::vector<std::string>& unknown_names() const { return unknown_names_; }
+  const std::vector<std::string>& equation_names() const { return equation_names_; }
+
+  double tf(const Eigen::VectorXd& x) const;
+  Eigen::VectorXd costate0(const Eigen::VectorXd& x) const { return x.head(nz_); }
+
+  // Unknowns from lambda(0) and tf: the interior nodes are taken from the
+  // extremal integrated from them (throws SolverError when that fails).
+  Eigen::VectorXd unknowns(const Eigen::VectorXd& costate0, double tf);
+  // Unknowns from lambda(0), tf, and a trajectory (z, lambda on normalised
+  // times s, linearly interpolated) for the interior nodes, e.g. a direct solution.
+  Eigen::VectorXd unknowns(const Eigen::VectorXd& costate0, double tf, const std::vector<double>& s,
+                           const Eigen::MatrixXd& z, const Eigen::MatrixXd& costate) const;
+
+  // Control warm starts at the arc starts (smooth maximisation), from a control
+  // trajectory on normalised times s; by default the problem's u_guess. A
+  // successful evaluation replaces them with the controls it found there.
+  void set_control_guess(const std::vector<double>& s, const Eigen::MatrixXd& u);
+  void set_control_guess(const Eigen::VectorXd& u);
+
+  // The integration tolerances (e.g. tightened for a final Newton polish).
+  void set_tolerances(double rtol, double atol);
+
+  // The natural magnitudes of the unknowns, from which the integration's
+  // absolute tolerances and the sensitivities' error weights are set.
+  void set_typical_magnitudes(const Eigen::VectorXd& x);
+
+  // S(x), and S with its Jacobian (n x n). Throw SolverError when the flow
+  // cannot be integrated or u* does not exist along it; the message says where.
+  void evaluate(const Eigen::VectorXd& x, Eigen::VectorXd& S);
+  void evaluate(const Eigen::VectorXd& x, Eigen::VectorXd& S, Eigen::MatrixXd& J);
+
+  // The extremal of x sampled at `points_per_arc` uniform points per arc (>= 2).
+  Extremal extremal(const Eigen::VectorXd& x, int points_per_arc = 51);
+
+  // Steps CVODES took in the last evaluation, over all arcs.
+  long last_steps() const { return last_steps_; }
+
+ private:
+  struct Workspace;
+  void evaluate_impl(const Eigen::VectorXd& x, Eigen::VectorXd& S, Eigen::MatrixXd* J);
+  void check_size(const Eigen::VectorXd& x) const;
+
+  std::shared_ptr<const Ocp> ocp_;
+  ShootingOptions options_;
+  Hamiltonian hamiltonian_;
+  int nz_ = 0, nu_ = 0, K_ = 1, n_ = 0;
+  bool free_tf_ = false;
+  double tf_fixed_ = 1.0;
+  Eigen::VectorXd z0_;
+  std::vector<bool> target_fixed_;
+  Eigen::VectorXd target_value_;
+  Eigen::MatrixXd u_start_;    // nu x K: control warm start at each arc start
+  Eigen::VectorXd typical_y_;  // 2 nz: atol weights
+  Eigen::VectorXd typical_x_;  // n: sensitivity error weights (pbar)
+  std::vector<std::string> unknown_names_, equation_names_;
+  long last_steps_ = 0;
+  std::unique_ptr<Workspace> work_;
+};
+
+}  // namespace statlin

@@ -1,0 +1,59 @@
+// `statlin solve --method indirect` end to end: the double integrator against
+// its closed form (cost 6 and lambda(0) = (12, 6) for x(0) = 0 -> (1, 0), tf = 1),
+// a start from a direct solution.json, and bad input.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "cli_run.hpp"
+
+namespace st = statlin::testing;
+
+namespace {
+
+nlohmann::json read_json(const std::string& path) {
+  return nlohmann::json::parse(st::read_text(path));
+}
+
+TEST(CliIndirect, DoubleIntegratorMatchesTheClosedForm) {
+  st::TempDir dir;
+  const auto r = st::run_statlin(
+      {"solve", "double_integrator", "--method", "indirect", "--out", dir / "ind"}, dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = read_json(dir / "ind/solution.json");
+  EXPECT_EQ(j.at("method"), "indirect");
+  EXPECT_TRUE(j.at("converged").get<bool>());
+  EXPECT_NEAR(j.at("cost").at("total").get<double>(), 6.0, 1e-8);
+  EXPECT_NEAR(j.at("costate0")[0].get<double>(), 12.0, 1e-8);
+  EXPECT_NEAR(j.at("costate0")[1].get<double>(), 6.0, 1e-8);
+  EXPECT_LE(j.at("indirect").at("scaled_residual").get<double>(), 1e-10);
+  EXPECT_FALSE(j.at("indirect").at("residual_history").empty());
+  EXPECT_TRUE(std::filesystem::exists(dir / "ind/trajectory.csv"));
+}
+
+TEST(CliIndirect, StartsFromADirectSolutionFile) {
+  st::TempDir dir;
+  auto r =
+      st::run_statlin({"solve", "double_integrator", "--nodes", "21", "--out", dir / "dir"}, dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = st::run_statlin({"solve", "double_integrator", "--method", "indirect", "--arcs", "3",
+                       "--init", dir / "dir/solution.json", "--out", dir / "ind"},
+                      dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = read_json(dir / "ind/solution.json");
+  EXPECT_EQ(j.at("indirect").at("initialisation"), dir / "dir/solution.json");
+  EXPECT_EQ(j.at("indirect").at("arcs"), 3);
+  EXPECT_NEAR(j.at("cost").at("total").get<double>(), 6.0, 1e-8);
+}
+
+TEST(CliIndirect, BadArcsIsExitCode2) {
+  st::TempDir dir;
+  const auto r = st::run_statlin(
+      {"solve", "double_integrator", "--method", "indirect", "--arcs", "0", "--out", dir / "x"},
+      dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--arcs"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(dir / "x/solution.json"));
+}
+
+}  // namespace

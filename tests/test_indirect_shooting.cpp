@@ -1,0 +1,211 @@
+// The shooting function (shooting/shooting_function.hpp): its Jacobian from
+// CVODES forward sensitivities against central differences of S, for single
+// and multiple shooting, fixed and free tf; the equations at the analytic
+// solution of the double integrator; and the layout of unknowns and equations.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <random>
+#include <sstream>
+
+#include "core/derivative_check.hpp"
+#include "double_integrator.hpp"
+#include "numerics_support.hpp"
+#include "registry.hpp"
+#include "shooting/shooting_function.hpp"
+
+namespace statlin {
+namespace {
+
+std::string sci(double v) {
+  std::ostringstream s;
+  s.precision(3);
+  s << std::scientific << v;
+  return s.str();
+}
+
+struct JacobianReport {
+  DerivativeCheck check;
+  double evaluate_s = 0.0, jacobian_s = 0.0;
+};
+
+// Compares J(x) with Richardson-extrapolated central differences of S, in the
+// unknowns scaled by max(1, |x_i|) and each equation scaled by the largest
+// entry of its scaled Jacobian row (the equilibration the Newton solver uses)
+// or by |S_i| where that is larger: an equation is only known to ~rtol times
+// its own size, and H(tf) = lambda . F - l away from a solution is ~1e4 times
+// its derivatives in Problem 5.
+JacobianReport check_shooting_jacobian(ShootingFunction& shooting, const Eigen::VectorXd& x,
+                                       double step = 1e-4) {
+  JacobianReport r;
+  Eigen::VectorXd S;
+  Eigen::MatrixXd J;
+  auto t0 = std::chrono::steady_clock::now();
+  shooting.evaluate(x, S);
+  r.evaluate_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  t0 = std::chrono::steady_clock::now();
+  shooting.evaluate(x, S, J);
+  r.jacobian_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const Eigen::VectorXd col = x.cwiseAbs().cwiseMax(1.0);
+  Eigen::VectorXd row(S.size());
+  const Eigen::MatrixXd Js = J * col.asDiagonal();
+  for (int i = 0; i < S.size(); ++i)
+    row(i) = std::max({1e-300, Js.row(i).cwiseAbs().maxCoeff(), std::abs(S(i))});
+  auto f = [&](const Eigen::VectorXd& v) {
+    Eigen::VectorXd out;
+    shooting.evaluate(v, out);
+    return out;
+  };
+  r.check = test::richardson_check(f, x, J, col, row, step);
+  return r;
+}
+
+// The same (and the same scalings) in random directions d (entries +-1 in the scaled unknowns): J d
+// against Richardson-extrapolated central differences of S along d. Each
+// direction mixes every column, at 4 evaluations of S instead of 4 per column.
+JacobianReport check_shooting_directions(ShootingFunction& shooting, const Eigen::VectorXd& x,
+                                         int directions, double step) {
+  JacobianReport r;
+  Eigen::VectorXd S;
+  Eigen::MatrixXd J;
+  auto t0 = std::chrono::steady_clock::now();
+  shooting.evaluate(x, S, J);
+  r.jacobian_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const Eigen::VectorXd col = x.cwiseAbs().cwiseMax(1.0);
+  const Eigen::MatrixXd Js = J * col.asDiagonal();
+  Eigen::VectorXd row(S.size());
+  for (int i = 0; i < S.size(); ++i)
+    row(i) = std::max({1e-300, Js.row(i).cwiseAbs().maxCoeff(), std::abs(S(i))});
+  std::mt19937 rng(17);
+  std::uniform_int_distribution<int> sign(0, 1);
+  Eigen::MatrixXd D(x.size(), directions);
+  for (int j = 0; j < directions; ++j)
+    for (int i = 0; i < x.size(); ++i) D(i, j) = sign(rng) ? 1.0 : -1.0;
+  // g(t) = S(x + diag(col) D t) / row, differenced at t = 0.
+  auto g = [&](const Eigen::VectorXd& t) {
+    Eigen::VectorXd out;
+    shooting.evaluate(x + col.asDiagonal() * (D * t), out);
+    return Eigen::VectorXd(out.cwiseQuotient(row));
+  };
+  const Eigen::MatrixXd analytic = row.cwiseInverse().asDiagonal() * Js * D;
+  const Eigen::VectorXd t0v = Eigen::VectorXd::Zero(directions);
+  // The rows mix terms of very different size (H(tf) cancels large products):
+  // as in check_jacobian_best_step, each direction keeps the closest of three
+  // steps; a wrong derivative disagrees at all of them.
+  Eigen::MatrixXd best = Eigen::MatrixXd::Constant(analytic.rows(), directions, NAN);
+  Eigen::VectorXd best_error = Eigen::VectorXd::Constant(directions, INFINITY);
+  for (double h : {step, step / 3, step / 10}) {
+    const Eigen::MatrixXd d1 = central_difference(g, t0v, h);
+    const Eigen::MatrixXd d2 = central_difference(g, t0v, 0.5 * h);
+    const Eigen::MatrixXd rich = (4.0 * d2 - d1) / 3.0;
+    for (int j = 0; j < directions; ++j) {
+      const double e = compare_jacobians(analytic.col(j), rich.col(j)).max_error;
+      if (e < best_error(j)) {
+        best_error(j) = e;
+        best.col(j) = rich.col(j);
+      }
+    }
+  }
+  r.check = compare_jacobians(analytic, best);
+  return r;
+}
+
+ShootingOptions tight(int arcs) {
+  ShootingOptions o;
+  o.arcs = arcs;
+  o.rtol = 1e-12;  // the differences divide the integration error by the step; the
+                   // sensitivities keep their default tolerance
+  o.atol = 1e-12;
+  return o;
+}
+
+TEST(IndirectShooting, LayoutOfUnknownsAndEquations) {
+  const auto p = load_problem("double_integrator", {"tf_free=true", "time_weight=1"});
+  ShootingFunction shooting(p.ocp, tight(3));
+  // lambda(0) (2), two interior nodes of (z, lambda) (4 each), tf.
+  EXPECT_EQ(shooting.size(), 2 + 2 * 4 + 1);
+  EXPECT_EQ(shooting.node_index(1), 2);
+  EXPECT_EQ(shooting.node_index(2), 6);
+  EXPECT_EQ(shooting.tf_index(), 10);
+  EXPECT_EQ(shooting.unknown_names().front(), "lambda_m_x(0)");
+  EXPECT_EQ(shooting.unknown_names().back(), "tf");
+  EXPECT_EQ(shooting.equation_names()[8], "m_x(tf) = target");
+  EXPECT_EQ(shooting.equation_names().back(), "H(tf) = 0");
+  const auto open_loop = load_problem("powered_descent_open_loop", {});
+  ShootingFunction single(open_loop.ocp, tight(1));
+  EXPECT_EQ(single.size(), 21);  // DESIGN.md §1: (lambda(0), tf) for the 2-D descent
+  EXPECT_EQ(single.equation_names()[4], "lambda_m_mu(tf) = -dPhi/dm_mu");
+}
+
+// At the closed-form extremal (lambda(0) = (-beta, alpha) in the convention of
+// DESIGN.md §1) every equation vanishes, on one arc or several.
+TEST(IndirectShooting, AnalyticExtremalOfTheDoubleIntegratorIsARoot) {
+  const auto p = load_problem("double_integrator", {});
+  const DoubleIntegrator model(p.config);
+  const auto exact = model.analytic_solution(1.0);
+  for (int arcs : {1, 4}) {
+    ShootingFunction shooting(p.ocp, tight(arcs));
+    const Eigen::VectorXd x = shooting.unknowns(exact.costate(0.0), 1.0);
+    for (int k = 1; k < arcs; ++k) {
+      const double t = shooting.node_s(k);
+      EXPECT_LE((x.segment(shooting.node_index(k), 2) - exact.state(t)).cwiseAbs().maxCoeff(),
+                1e-10);
+      EXPECT_LE((x.segment(shooting.node_index(k) + 2, 2) - exact.costate(t)).cwiseAbs().maxCoeff(),
+                1e-10);
+    }
+    Eigen::VectorXd S;
+    shooting.evaluate(x, S);
+    EXPECT_LE(S.cwiseAbs().maxCoeff(), 1e-10) << arcs << " arcs: S = " << S.transpose();
+  }
+}
+
+TEST(IndirectShooting, JacobianMatchesFiniteDifferencesOnTheDoubleIntegrator) {
+  for (bool free_tf : {false, true}) {
+    const auto p = load_problem("double_integrator",
+                                free_tf ? std::vector<std::string>{"tf_free=true", "time_weight=1"}
+                                        : std::vector<std::string>{});
+    for (int arcs : {1, 3}) {
+      ShootingFunction shooting(p.ocp, tight(arcs));
+      Eigen::VectorXd x = shooting.unknowns(Eigen::Vector2d(7.0, 3.0), 1.7);
+      // Away from the extremal: perturb the interior nodes so continuity is not satisfied.
+      for (int k = 1; k < arcs; ++k) x.segment(shooting.node_index(k), 4).array() += 0.1 * k;
+      const JacobianReport r = check_shooting_jacobian(shooting, x);
+      ::testing::Test::RecordProperty(std::string("double_integrator_") +
+                                          (free_tf ? "free" : "fixed") + "_" +
+                                          std::to_string(arcs) + "_arcs_fd_error",
+                                      sci(r.check.max_error));
+      EXPECT_LE(r.check.max_error, 1e-6)
+          << (free_tf ? "free" : "fixed") << " tf, " << arcs << " arcs: " << r.check.report();
+    }
+  }
+}
+
+// Problem 5 with the barrier eps_b = 0.1: a costate shaped like a real one
+// (lambda_mu = 1, lambda_P = -Qf from the transversality at t = 0, multipliers
+// on r and v), free tf, single and two-arc shooting. The thrust direction is
+// free (as printed): with u_z >= 0 this arbitrary costate reaches a point where
+// w points down and w_y changes sign, and u* jumps from one horizontal
+// direction to the other, where S has no derivative.
+TEST(IndirectShooting, JacobianMatchesFiniteDifferencesOnTheOpenLoopDescent) {
+  const auto p = load_problem("powered_descent_open_loop", {"eps_b=0.1", "thrust_up_only=false"});
+  const auto& ocp = *p.ocp;
+  Eigen::VectorXd phi(ocp.nz());
+  ocp.terminal_cost_gradient(ocp.initial_state().data(), phi.data());
+  Eigen::VectorXd l0 = -phi;
+  l0.head(4) << 1.0, 2.0, 20.0, 60.0;
+  for (int arcs : {1, 2}) {
+    ShootingFunction shooting(p.ocp, tight(arcs));
+    Eigen::VectorXd x = shooting.unknowns(l0, 10.0);
+    shooting.set_typical_magnitudes(x);
+    const JacobianReport r = check_shooting_directions(shooting, x, 3, 1e-3);
+    ::testing::Test::RecordProperty("open_loop_" + std::to_string(arcs) + "_arcs_fd_error",
+                                    sci(r.check.max_error));
+    ::testing::Test::RecordProperty("open_loop_" + std::to_string(arcs) + "_arcs_jacobian_s",
+                                    sci(r.jacobian_s));
+    EXPECT_LE(r.check.max_error, 1e-6) << arcs << " arcs: " << r.check.report();
+  }
+}
+
+}  // namespace
+}  // namespace statlin

@@ -1,0 +1,220 @@
+// The indirect solver (shooting/indirect_solver.hpp): KINSOL on the shooting
+// equations, checked against the double integrator's closed form (fixed and
+// free tf, single and multiple shooting); recovery from residuals that cannot
+// be evaluated; the NLopt fallback; and Problem 5 from a coarse direct solution.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <sstream>
+
+#include "direct/collocation.hpp"
+#include "double_integrator.hpp"
+#include "registry.hpp"
+#include "shooting/indirect_solver.hpp"
+
+namespace statlin {
+namespace {
+
+std::string sci(double v) {
+  std::ostringstream s;
+  s.precision(3);
+  s << std::scientific << v;
+  return s.str();
+}
+
+IndirectOptions with_arcs(int arcs) {
+  IndirectOptions o;
+  o.shooting.arcs = arcs;
+  o.shooting.rtol = 1e-12;
+  o.shooting.atol = 1e-12;
+  o.output_points_per_arc = 21;
+  return o;
+}
+
+TEST(IndirectSolver, DoubleIntegratorFixedFinalTimeMatchesTheClosedForm) {
+  const auto p = load_problem("double_integrator", {});
+  const DoubleIntegrator model(p.config);
+  const auto exact = model.analytic_solution(1.0);
+  for (int arcs : {1, 3}) {
+    IndirectGuess guess;
+    guess.costate0 = Eigen::Vector2d::Zero();
+    const IndirectSolution sol = solve_indirect(p.ocp, guess, with_arcs(arcs));
+    ASSERT_TRUE(sol.summary.converged) << sol.summary.report();
+    EXPECT_LE((sol.costate0 - exact.costate(0.0)).cwiseAbs().maxCoeff(), 1e-8)
+        << sol.costate0.transpose();
+    ::testing::Test::RecordProperty("fixed_tf_" + std::to_string(arcs) + "_arcs_newton_iterations",
+                                    sol.summary.iterations);
+    ::testing::Test::RecordProperty("fixed_tf_" + std::to_string(arcs) + "_arcs_residual",
+                                    sci(sol.summary.residual));
+    const Extremal& e = sol.extremal;
+    ASSERT_EQ(e.s.size(), 21u * arcs);
+    for (std::size_t k = 0; k < e.s.size(); ++k) {
+      const double t = e.s[k] * e.tf;
+      EXPECT_LE((e.z.col(k) - exact.state(t)).cwiseAbs().maxCoeff(), 1e-8);
+      EXPECT_LE((e.costate.col(k) - exact.costate(t)).cwiseAbs().maxCoeff(), 1e-8);
+      EXPECT_NEAR(e.u(0, k), exact.control(t), 1e-8);
+    }
+    EXPECT_NEAR(sol.cost.total, 6.0, 1e-8);  // int u^2/2 = 6 / tf^3, Simpson exact on the quadratic
+  }
+}
+
+// tf free with running cost c + u^2/2 from (0,0) to (1,0): tf* = (18/c)^(1/4),
+// and H(tf) = 0 is the extra equation.
+TEST(IndirectSolver, DoubleIntegratorFreeFinalTimeMatchesTheClosedForm) {
+  const auto p = load_problem("double_integrator", {"tf_free=true", "time_weight=1.0", "tf=1.5"});
+  const DoubleIntegrator model(p.config);
+  const double tf_star = std::pow(18.0, 0.25);
+  const auto exact = model.analytic_solution(tf_star);
+  for (int arcs : {1, 3}) {
+    IndirectGuess guess;
+    guess.costate0 = Eigen::Vector2d(1.0, 1.0);
+    guess.tf = 1.5;
+    const IndirectSolution sol = solve_indirect(p.ocp, guess, with_arcs(arcs));
+    ASSERT_TRUE(sol.summary.converged) << sol.summary.report();
+    EXPECT_NEAR(sol.tf, tf_star, 1e-8);
+    EXPECT_LE((sol.costate0 - exact.costate(0.0)).cwiseAbs().maxCoeff(), 1e-8)
+        << sol.costate0.transpose() << " vs " << exact.costate(0.0).transpose();
+    EXPECT_LE(sol.extremal.hamiltonian.cwiseAbs().maxCoeff(), 1e-8);  // H = 0 all along
+    ::testing::Test::RecordProperty("free_tf_" + std::to_string(arcs) + "_arcs_newton_iterations",
+                                    sol.summary.iterations);
+    ::testing::Test::RecordProperty("free_tf_" + std::to_string(arcs) + "_arcs_tf_error",
+                                    sci(std::abs(sol.tf - tf_star)));
+  }
+}
+
+// A square system whose residual cannot be evaluated for x0 > 1.5 (as a flow
+// that cannot be integrated past some costate): the first Newton step from
+// x0 = 0.1 on x^2 = 2 jumps to ~10 and must be shortened, not abort the solve.
+class ForbiddenRegion final : public NonlinearSystem {
+ public:
+  int size() const override { return 2; }
+  void residual(const Eigen::VectorXd& x, Eigen::VectorXd& F) override {
+    if (x(0) > 1.5) throw SolverError("outside the domain");
+    F.resize(2);
+    F << x(0) * x(0) - 2.0, x(1) - 3.0;
+  }
+  void residual_and_jacobian(const Eigen::VectorXd& x, Eigen::VectorXd& F,
+                             Eigen::MatrixXd& J) override {
+    residual(x, F);
+    J.resize(2, 2);
+    J << 2 * x(0), 0, 0, 1;
+  }
+};
+
+TEST(IndirectSolver, RecoversFromResidualsThatCannotBeEvaluated) {
+  ForbiddenRegion system;
+  NewtonOptions o;
+  o.nlopt_fallback = false;
+  const NewtonResult r = solve_nonlinear_system(system, Eigen::Vector2d(0.1, 0.0), o);
+  ASSERT_TRUE(r.summary.converged) << r.summary.report();
+  EXPECT_NEAR(r.x(0), std::sqrt(2.0), 1e-10);
+  EXPECT_GT(r.summary.recoverable_failures, 0);
+  EXPECT_EQ(r.summary.last_failure, "outside the domain");
+}
+
+// The same on a real flow: the double integrator with free tf from a guess
+// whose first Newton step makes tf negative, where the flow is undefined.
+TEST(IndirectSolver, RecoversFromANegativeFinalTimeStep) {
+  const auto p = load_problem("double_integrator", {"tf_free=true", "time_weight=1.0"});
+  IndirectGuess guess;
+  guess.costate0 = Eigen::Vector2d(5.0, 0.5);
+  guess.tf = 1.0;
+  IndirectOptions o = with_arcs(1);
+  o.newton.nlopt_fallback = false;
+  const IndirectSolution sol = solve_indirect(p.ocp, guess, o);
+  ASSERT_TRUE(sol.summary.converged) << sol.summary.report();
+  EXPECT_NEAR(sol.tf, std::pow(18.0, 0.25), 1e-8);
+  EXPECT_GT(sol.summary.recoverable_failures, 0) << sol.summary.report();
+  ::testing::Test::RecordProperty("negative_tf_recoverable_failures",
+                                  sol.summary.recoverable_failures);
+}
+
+// KINSOL stopped after one iteration per run: NLopt takes over from its best
+// point, then KINSOL polishes.
+TEST(IndirectSolver, NloptFallbackTakesOverWhenKinsolStalls) {
+  const auto p = load_problem("double_integrator", {"tf_free=true", "time_weight=1.0"});
+  IndirectGuess guess;
+  guess.costate0 = Eigen::Vector2d(1.0, 1.0);
+  guess.tf = 1.0;
+  IndirectOptions o = with_arcs(1);
+  o.newton.max_iterations = 1;
+  o.newton.restarts = 0;
+  o.newton.nlopt_algorithm = "LD_LBFGS";
+  const IndirectSolution sol = solve_indirect(p.ocp, guess, o);
+  EXPECT_NE(sol.summary.solver.find("NLopt LD_LBFGS"), std::string::npos);
+  EXPECT_GT(sol.summary.nlopt_evaluations, 0);
+  EXPECT_TRUE(sol.summary.converged) << sol.summary.report();
+  EXPECT_NEAR(sol.tf, std::pow(18.0, 0.25), 1e-8);
+}
+
+// Problem 5 with the log barrier eps_b = 0.1 from collocation at N = 20: the
+// direct multipliers are close enough for Newton. The solution is a strict
+// maximum of H~ at every sample (1000 admissible controls each), and its tf
+// and cost agree with the direct ones within the coarse grid's error.
+TEST(IndirectSolver, OpenLoopDescentFromACoarseDirectSolution) {
+  const auto p = load_problem("powered_descent_open_loop_as_printed", {"eps_b=0.1"});
+  DirectOptions d;
+  d.nodes = 20;
+  const DirectSolution direct = solve_collocation(p.ocp, d);
+  ASSERT_TRUE(direct.summary.converged) << direct.summary.report();
+  IndirectOptions o;
+  o.output_points_per_arc = 41;
+  const IndirectSolution sol = solve_indirect(p.ocp, guess_from_direct(direct), o);
+  ASSERT_TRUE(sol.summary.converged) << sol.summary.report();
+  EXPECT_LE(sol.summary.scaled_residual, 1e-10);
+  EXPECT_LE(sol.summary.iterations, 10);
+  ::testing::Test::RecordProperty("open_loop_newton_iterations", sol.summary.iterations);
+  ::testing::Test::RecordProperty("open_loop_scaled_residual", sci(sol.summary.scaled_residual));
+  ::testing::Test::RecordProperty("open_loop_residual", sci(sol.summary.residual));
+  ::testing::Test::RecordProperty("open_loop_wall_s", sci(sol.summary.wall_s));
+  ::testing::Test::RecordProperty("open_loop_tf", sci(sol.tf));
+  ::testing::Test::RecordProperty("direct_N20_tf", sci(direct.tf));
+  EXPECT_NEAR(sol.tf, direct.tf, 5e-3 * direct.tf);
+  EXPECT_NEAR(sol.cost.total, direct.cost.total, 2e-2 * std::abs(direct.cost.total));
+  const Extremal& e = sol.extremal;
+  const Eigen::VectorXd zf = e.z.col(e.z.cols() - 1);
+  for (int i = 0; i < 4; ++i) EXPECT_LE(std::abs(zf(i)), 1e-4) << "target component " << i;
+  // H~ is constant (autonomous) and 0 (free tf) along the extremal.
+  const double Hscale =
+      (e.costate.cwiseAbs().transpose() * Eigen::VectorXd::Ones(e.costate.rows())).maxCoeff();
+  EXPECT_LE(e.hamiltonian.cwiseAbs().maxCoeff(), 1e-8 * Hscale);
+
+  // The maximum condition on the samples: no admissible control does better.
+  const Hamiltonian h(p.ocp);
+  HamiltonianData hd(*p.ocp);
+  const double a = h.maximisation().norm_min, b = h.maximisation().norm_max;
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  double worst_gap = -INFINITY;
+  for (int k = 0; k < e.z.cols(); ++k) {
+    const double* z = e.z.col(k).data();
+    const double* l = e.costate.col(k).data();
+    const double best = h.value(z, l, e.u.col(k).data(), hd);
+    for (int j = 0; j < 1000; ++j) {
+      const double r = a + (b - a) * U(rng), th = 2 * M_PI * U(rng);
+      const Eigen::Vector2d u(r * std::cos(th), r * std::sin(th));
+      worst_gap = std::max(worst_gap, h.value(z, l, u.data(), hd) - best);
+    }
+    EXPECT_GT(e.u.col(k).norm(), a);
+    EXPECT_LT(e.u.col(k).norm(), b);
+  }
+  ::testing::Test::RecordProperty("open_loop_max_condition_worst_gap", sci(worst_gap));
+  EXPECT_LE(worst_gap, 0.0);
+
+  // Multiple shooting (3 arcs, interior nodes from the direct states and
+  // multipliers) converges to the same extremal.
+  IndirectOptions o3;
+  o3.shooting.arcs = 3;
+  o3.output_points_per_arc = 5;
+  const IndirectSolution three = solve_indirect(p.ocp, guess_from_direct(direct), o3);
+  ASSERT_TRUE(three.summary.converged) << three.summary.report();
+  ::testing::Test::RecordProperty("open_loop_3_arcs_newton_iterations", three.summary.iterations);
+  ::testing::Test::RecordProperty("open_loop_3_arcs_wall_s", sci(three.summary.wall_s));
+  EXPECT_NEAR(three.tf, sol.tf, 1e-7 * sol.tf);
+  EXPECT_LE((three.costate0 - sol.costate0).cwiseAbs().maxCoeff(),
+            1e-6 * sol.costate0.cwiseAbs().maxCoeff());
+}
+
+}  // namespace
+}  // namespace statlin
