@@ -190,6 +190,10 @@ DirectSolution direct_form(const IndirectSolution& is) {
   d.summary.solver = is.summary.solver;
   d.summary.converged = is.summary.converged;
   d.summary.termination = is.summary.termination;
+  // The report prints "<solver>: <termination>"; do not say the solver twice.
+  const std::string prefix = is.summary.solver + ": ";
+  if (d.summary.termination.rfind(prefix, 0) == 0)
+    d.summary.termination = d.summary.termination.substr(prefix.size());
   if (!is.summary.converged && !is.summary.worst_equation_name.empty())
     d.summary.termination += "; worst equation: " + is.summary.worst_equation_name;
   d.summary.iterations = is.summary.iterations;
