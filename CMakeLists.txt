@@ -93,6 +93,7 @@ add_library(statlin_shooting
   shooting/hamiltonian.cpp
   shooting/shooting_function.cpp
   shooting/indirect_solver.cpp
+  shooting/maximum_condition.cpp
 )
 target_include_directories(statlin_shooting PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(statlin_shooting PUBLIC statlin_core statlin_direct

@@ -17,6 +17,7 @@
 #include "montecarlo/monte_carlo.hpp"
 #include "registry.hpp"
 #include "shooting/indirect_solver.hpp"
+#include "shooting/maximum_condition.hpp"
 
 namespace statlin::cli {
 
@@ -308,6 +309,19 @@ Action add_solve_command(CLI::App& app) {
       io.newton.max_wall_s = a->max_wall;
       const IndirectSolution is = solve_indirect(problem.ocp, ig, io);
       sol = direct_form(is);
+      nlohmann::json maximum = nullptr;
+      if (!is.extremal.s.empty()) {
+        const MaximumConditionCheck mc =
+            check_maximum_condition(Hamiltonian(problem.ocp), is.extremal);
+        maximum = {
+            {"worst_gap", mc.worst_gap},
+            {"worst_relative_gap", mc.worst_relative_gap},
+            {"worst_t", mc.worst_t},
+            {"nodes", mc.nodes},
+            {"samples_per_node", mc.samples_per_node},
+            {"meaning",
+             "max over nodes and sampled admissible v of H~(v) - H~(u*); <= 0 at a maximum"}};
+      }
       indirect_json = {{"initialisation", origin},
                        {"arcs", a->arcs},
                        {"unknowns", is.unknown_names},
@@ -320,7 +334,8 @@ Action add_solve_command(CLI::App& app) {
                        {"recoverable_failures", is.summary.recoverable_failures},
                        {"scaled_residual", is.summary.scaled_residual},
                        {"worst_equation", is.summary.worst_equation_name},
-                       {"report", is.summary.report()}};
+                       {"report", is.summary.report()},
+                       {"maximum_condition", maximum}};
     } else if (a->method == "direct") {
       sol = solve_collocation(problem.ocp, options, start);
     } else if (a->method == "multiple-shooting") {
