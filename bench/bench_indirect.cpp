@@ -1,0 +1,101 @@
+// The indirect method on paper Problem 5 as printed (eps_b = 0.1; Problem 7
+// does not yet solve indirectly, see README): one shooting-function
+// evaluation, one Jacobian by CVODES forward sensitivities against one by
+// forward differences of S, and one Newton solve warm-started from a 1%
+// perturbation of the converged unknowns, beside one direct collocation at
+// N = 150 from its usual start, all in the same run. Read ratios, not times.
+#include <benchmark/benchmark.h>
+
+#include "direct/collocation.hpp"
+#include "registry.hpp"
+#include "shooting/indirect_solver.hpp"
+
+namespace {
+
+struct Converged {
+  statlin::ProblemInstance problem;
+  statlin::IndirectGuess guess;
+  statlin::IndirectSolution solution;
+};
+
+const Converged& converged() {
+  static const Converged c = [] {
+    Converged r{
+        statlin::load_problem("powered_descent_open_loop_as_printed", {"eps_b=0.1"}), {}, {}};
+    statlin::DirectOptions d;
+    d.nodes = 20;
+    r.guess = statlin::guess_from_direct(statlin::solve_collocation(r.problem.ocp, d));
+    r.solution = statlin::solve_indirect(r.problem.ocp, r.guess);
+    return r;
+  }();
+  return c;
+}
+
+void ShootingFunctionEvaluation(benchmark::State& state) {
+  const Converged& c = converged();
+  statlin::ShootingFunction S(c.problem.ocp);
+  Eigen::VectorXd F;
+  for (auto _ : state) S.evaluate(c.solution.unknowns, F);
+  state.counters["residual"] = F.cwiseAbs().maxCoeff();
+}
+
+void ShootingJacobianBySensitivities(benchmark::State& state) {
+  const Converged& c = converged();
+  statlin::ShootingFunction S(c.problem.ocp);
+  Eigen::VectorXd F;
+  Eigen::MatrixXd J;
+  for (auto _ : state) S.evaluate(c.solution.unknowns, F, J);
+}
+
+void ShootingJacobianByDifferences(benchmark::State& state) {
+  const Converged& c = converged();
+  statlin::ShootingFunction S(c.problem.ocp);
+  const Eigen::VectorXd& x = c.solution.unknowns;
+  Eigen::VectorXd F0, F;
+  Eigen::MatrixXd J(x.size(), x.size());
+  for (auto _ : state) {
+    S.evaluate(x, F0);
+    for (int j = 0; j < x.size(); ++j) {
+      Eigen::VectorXd xp = x;
+      const double h = 1e-7 * std::max(1.0, std::abs(x(j)));
+      xp(j) += h;
+      S.evaluate(xp, F);
+      J.col(j) = (F - F0) / h;
+    }
+  }
+}
+
+void IndirectWarmStartOnePercent(benchmark::State& state) {
+  const Converged& c = converged();
+  statlin::IndirectGuess g;
+  g.costate0 = 1.01 * c.solution.costate0;
+  g.tf = 1.01 * c.solution.tf;
+  int iterations = 0;
+  bool ok = false;
+  for (auto _ : state) {
+    const auto sol = statlin::solve_indirect(c.problem.ocp, g);
+    iterations = sol.summary.iterations;
+    ok = sol.summary.converged;
+  }
+  state.counters["converged"] = ok;
+  state.counters["newton_iterations"] = iterations;
+}
+
+void DirectCollocation150(benchmark::State& state) {
+  const Converged& c = converged();
+  statlin::DirectOptions d;
+  d.nodes = 150;
+  int iterations = 0;
+  for (auto _ : state) iterations = statlin::solve_collocation(c.problem.ocp, d).summary.iterations;
+  state.counters["ipopt_iterations"] = iterations;
+}
+
+BENCHMARK(ShootingFunctionEvaluation)->Unit(benchmark::kMillisecond);
+BENCHMARK(ShootingJacobianBySensitivities)->Unit(benchmark::kMillisecond);
+BENCHMARK(ShootingJacobianByDifferences)->Unit(benchmark::kMillisecond);
+BENCHMARK(IndirectWarmStartOnePercent)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(DirectCollocation150)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+}  // namespace
+
+BENCHMARK_MAIN();
