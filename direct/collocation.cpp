@@ -95,6 +95,10 @@ class CollocationNlp final : public NlpProblem {
   bool hermite_simpson() const { return hs_; }
   const std::vector<double>& weights() const { return weight_; }
   int num_defect_rows() const { return static_cast<int>(defects_.size()) * nz_; }
+  // Rows: defects, then path constraints, then the covariance minors.
+  int first_minor_row() const {
+    return num_defect_rows() + static_cast<int>(constrained_points_.size()) * nc_;
+  }
   double tf(const double* x) const { return free_tf_ ? x[n_ - 1] : tf_fixed_; }
 
   void bounds(double* xl, double* xu, double* gl, double* gu) const override {
@@ -166,7 +170,7 @@ class CollocationNlp final : public NlpProblem {
       const int p = constrained_points_[q];
       if (nc_ > 0) ocp_->path_constraints(zp(x, p), up(x, p), gc + q * nc_);
     }
-    double* gm = gc + constrained_points_.size() * nc_;
+    double* gm = g + first_minor_row();
     for (std::size_t q = 0; q < constrained_points_.size(); ++q) {
       const double* z = zp(x, constrained_points_[q]);
       for (int k = 0; k < nminor_; ++k) {
@@ -270,7 +274,7 @@ class CollocationNlp final : public NlpProblem {
         for (int j = 0; j < nu_; ++j) values[hess_tf_index_[p][nz_ + j]] += gu(j);
       }
     }
-    const double* lambda_m = lambda_c + constrained_points_.size() * nc_;
+    const double* lambda_m = lambda + first_minor_row();
     for (std::size_t q = 0; q < constrained_points_.size(); ++q)
       for (int k = 0; k < nminor_; ++k) {
         const double l = lambda_m[q * nminor_ + k];
@@ -316,7 +320,7 @@ class CollocationNlp final : public NlpProblem {
     gs.assign(m_, 1.0);
     for (int d = 0; d < static_cast<int>(defects_.size()); ++d)
       for (int i = 0; i < nz_; ++i) gs[d * nz_ + i] = typ(i);
-    const int rm = num_defect_rows() + static_cast<int>(constrained_points_.size()) * nc_;
+    const int rm = first_minor_row();
     for (std::size_t q = 0; q < constrained_points_.size(); ++q)
       for (int k = 0; k < nminor_; ++k)
         gs[rm + q * nminor_ + k] = typ(minors_[k].ii) * typ(minors_[k].jj);
@@ -389,7 +393,7 @@ class CollocationNlp final : public NlpProblem {
                                    : -1;
       path_index_.push_back(std::move(block));
     }
-    const int rm = rc + static_cast<int>(constrained_points_.size()) * nc_;
+    const int rm = first_minor_row();
     for (std::size_t q = 0; q < constrained_points_.size(); ++q) {
       const int base = constrained_points_[q] * nw_;
       for (int k = 0; k < nminor_; ++k) {

@@ -14,7 +14,8 @@
 // Two parametrisations of the same law (config key `feedback_form`):
 //   absolute   nu = (rho, theta, Kn, Kd) as printed;
 //   deviation  nu = (s, a, Kn, Kd) with s = rho + Kn.mbar, a = theta + Kd.mbar the
-//              commands at the mean, u_FB(x) = (s + Kn.(xbar - mbar)) (cos, sin)(a + Kd.(xbar - mbar)).
+//              commands at the mean, u_FB(x) = (s + Kn.(xbar - mbar)) (cos, sin)(a + Kd.(xbar -
+//              mbar)).
 // The solver works in the deviation form (the default): in the absolute form rho
 // nearly cancels Kn.mbar (mbar_z = 4000 m, so a gain step of 1e-3 /m moves the
 // thrust by 4 T), which left IPOPT with a badly conditioned Newton system. Files
@@ -146,12 +147,11 @@ struct PoweredDescentFeedback {
 
  private:
   // rho = s + sign Kn.m, theta = a + sign Kd.m.
-  static void convert(const double* m, const double* nu, double* out, double sign) {
-    for (int i = 0; i < nu_count; ++i) out[i] = nu[i];
-    out[0] += sign * (nu[2] * m[0] + nu[3] * m[1] + nu[4] * m[2] + nu[5] * m[3]);
-    out[1] += sign * (nu[6] * m[0] + nu[7] * m[1] + nu[8] * m[2] + nu[9] * m[3]);
+  static void convert(const double* m, const double* in, double* out, double sign) {
+    for (int i = 0; i < nu; ++i) out[i] = in[i];
+    out[0] += sign * (in[2] * m[0] + in[3] * m[1] + in[4] * m[2] + in[5] * m[3]);
+    out[1] += sign * (in[6] * m[0] + in[7] * m[1] + in[8] * m[2] + in[9] * m[3]);
   }
-  static constexpr int nu_count = 10;
 
   powered_descent::Parameters p_;
   ProblemData data_;

@@ -101,10 +101,8 @@ std::string named_config(const std::string& name) {
 
 ProblemInstance load_problem(const std::string& config_argument,
                              const std::vector<std::string>& overrides) {
-  if (const std::string text = named_config(config_argument); !text.empty()) {
-    ProblemInstance p = load_problem_from_toml(text, config_argument, overrides);
-    return p;
-  }
+  if (const std::string text = named_config(config_argument); !text.empty())
+    return load_problem_from_toml(text, config_argument, overrides);
   std::string name = config_argument;
   std::string file_text;
   const bool is_file =

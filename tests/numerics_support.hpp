@@ -8,6 +8,7 @@
 #include <cmath>
 #include <functional>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,14 @@
 #include "ocp/ocp.hpp"
 
 namespace statlin::test {
+
+// A number in 3-digit scientific notation, for test reports and properties.
+inline std::string sci(double v) {
+  std::ostringstream s;
+  s.precision(3);
+  s << std::scientific << v;
+  return s.str();
+}
 
 // The partial-feedback problems (paper Problems 7, 8): nu = (rho, theta, Kn[4], Kd[4]).
 inline bool is_feedback(const Ocp& ocp) {

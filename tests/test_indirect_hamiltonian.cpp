@@ -24,12 +24,7 @@ std::vector<std::string> problem_names() {
   return names;
 }
 
-std::string sci(double v) {
-  std::ostringstream s;
-  s.precision(3);
-  s << std::scientific << v;
-  return s.str();
-}
+using test::sci;
 
 double config_or(const Config& c, const std::string& key, double fallback) {
   return c.has(key) ? c.number(key) : fallback;

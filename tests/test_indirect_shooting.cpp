@@ -18,12 +18,7 @@
 namespace statlin {
 namespace {
 
-std::string sci(double v) {
-  std::ostringstream s;
-  s.precision(3);
-  s << std::scientific << v;
-  return s.str();
-}
+using test::sci;
 
 struct JacobianReport {
   DerivativeCheck check;

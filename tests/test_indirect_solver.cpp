@@ -10,18 +10,14 @@
 
 #include "direct/collocation.hpp"
 #include "double_integrator.hpp"
+#include "numerics_support.hpp"
 #include "registry.hpp"
 #include "shooting/indirect_solver.hpp"
 
 namespace statlin {
 namespace {
 
-std::string sci(double v) {
-  std::ostringstream s;
-  s.precision(3);
-  s << std::scientific << v;
-  return s.str();
-}
+using test::sci;
 
 IndirectOptions with_arcs(int arcs) {
   IndirectOptions o;
