@@ -99,10 +99,17 @@ target_include_directories(statlin_shooting PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(statlin_shooting PUBLIC statlin_core statlin_direct
   PRIVATE NLopt::nlopt statlin_warnings)
 
+# ---- continuation driver (continuation/): paths in one config parameter ----------
+add_library(statlin_continuation continuation/continuation.cpp)
+target_include_directories(statlin_continuation PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(statlin_continuation PUBLIC statlin_shooting statlin_direct
+  PRIVATE statlin_warnings)
+
 # ---- command line ----------------------------------------------------------------
-add_executable(statlin src/cli/main.cpp src/cli/commands.cpp src/cli/accessibility_command.cpp)
-target_link_libraries(statlin PRIVATE statlin_problems statlin_direct statlin_shooting CLI11::CLI11
-  statlin_warnings)
+add_executable(statlin src/cli/main.cpp src/cli/commands.cpp src/cli/solution_files.cpp
+  src/cli/accessibility_command.cpp src/cli/continue_command.cpp)
+target_link_libraries(statlin PRIVATE statlin_problems statlin_direct statlin_shooting
+  statlin_continuation CLI11::CLI11 statlin_warnings)
 
 if(STATLIN_BUILD_TESTS)
   enable_testing()

@@ -4,5 +4,6 @@ foreach(src ${STATLIN_BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE statlin_problems statlin_direct statlin_shooting
+    statlin_continuation
     benchmark::benchmark statlin_warnings)
 endforeach()

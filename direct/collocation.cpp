@@ -593,7 +593,9 @@ DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOpt
     start.tf = plan.tf;
   }
   CollocationNlp nlp(ocp, options, start);
-  NlpResult r = solve_with_ipopt(nlp, options.ipopt);
+  IpoptOptions ipopt = options.ipopt;
+  if (options.warm_start) ipopt.warm_start = options.warm_start;
+  NlpResult r = solve_with_ipopt(nlp, ipopt);
   r.summary.iterations += stage_iterations;
   r.summary.wall_s += stage_wall;
   r.summary.function_eval_s += stage_eval;
@@ -612,6 +614,7 @@ DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOpt
   sol.scheme = nlp.hermite_simpson() ? "hermite-simpson" : "trapezoidal";
   sol.tf = nlp.tf(r.x.data());
   sol.summary = r.summary;
+  sol.nlp = r.point();
   sol.s = uniform_grid(N);
   sol.z.resize(nz, N);
   sol.u.resize(nu, N);

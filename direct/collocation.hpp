@@ -33,6 +33,9 @@ struct DirectOptions {
   bool staged_start = true;
   // Moment systems: P_ii P_jj - P_ij^2 >= 0 at every node (see collocation.cpp).
   bool covariance_minors = true;
+  // A primal-dual start for IPOPT (a solution on the same grid of a nearby
+  // problem, e.g. the previous continuation step); ignored when its size differs.
+  std::optional<NlpPoint> warm_start;
 };
 
 // A trajectory to start from: z and u on normalised times s (interpolated linearly).
@@ -59,6 +62,7 @@ struct DirectSolution {
   Eigen::MatrixXd path_constraints;  // nc x N at the solution
   CostSplit cost;
   NlpSummary summary;
+  NlpPoint nlp;  // the NLP's primal-dual solution (collocation only), for warm starts
 };
 
 // The transcription itself, for tests that check its derivatives against

@@ -22,7 +22,8 @@ using Ipopt::Number;
 
 class Adapter final : public Ipopt::TNLP {
  public:
-  Adapter(NlpProblem& p, NlpResult& out, double& eval_s) : p_(p), out_(out), eval_s_(eval_s) {}
+  Adapter(NlpProblem& p, NlpResult& out, double& eval_s, const NlpPoint* warm)
+      : p_(p), out_(out), eval_s_(eval_s), warm_(warm) {}
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac, Index& nnz_h,
                     IndexStyleEnum& style) override {
@@ -37,9 +38,21 @@ class Adapter final : public Ipopt::TNLP {
     p_.bounds(x_l, x_u, g_l, g_u);
     return true;
   }
-  bool get_starting_point(Index, bool init_x, Number* x, bool, Number*, Number*, Index, bool,
-                          Number*) override {
-    if (init_x) p_.initial_point(x);
+  bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L, Number* z_U,
+                          Index m, bool init_lambda, Number* lambda) override {
+    if (init_x) {
+      if (warm_ != nullptr)
+        std::copy(warm_->x.data(), warm_->x.data() + n, x);
+      else
+        p_.initial_point(x);
+    }
+    // IPOPT asks for multipliers only under warm_start_init_point, set with warm_.
+    if ((init_z || init_lambda) && warm_ == nullptr) return false;
+    if (init_z) {
+      std::copy(warm_->z_lower.data(), warm_->z_lower.data() + n, z_L);
+      std::copy(warm_->z_upper.data(), warm_->z_upper.data() + n, z_U);
+    }
+    if (init_lambda) std::copy(warm_->lambda.data(), warm_->lambda.data() + m, lambda);
     return true;
   }
   bool get_scaling_parameters(Number& obj_scaling, bool& use_x, Index n, Number* x_scaling,
@@ -128,6 +141,7 @@ class Adapter final : public Ipopt::TNLP {
   NlpProblem& p_;
   NlpResult& out_;
   double& eval_s_;
+  const NlpPoint* warm_;
 };
 
 std::string status_name(Ipopt::ApplicationReturnStatus s) {
@@ -181,7 +195,12 @@ std::string NlpSummary::report() const {
 NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
   NlpResult result;
   double eval_s = 0.0;
-  Ipopt::SmartPtr<Ipopt::TNLP> tnlp = new Adapter(problem, result, eval_s);
+  const NlpPoint* warm = nullptr;
+  if (const auto& w = options.warm_start;
+      w && w->x.size() == problem.num_variables() && w->z_lower.size() == w->x.size() &&
+      w->z_upper.size() == w->x.size() && w->lambda.size() == problem.num_constraints())
+    warm = &*w;
+  Ipopt::SmartPtr<Ipopt::TNLP> tnlp = new Adapter(problem, result, eval_s, warm);
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   auto opt = app->Options();
   opt->SetIntegerValue("print_level", options.print_level);
@@ -194,6 +213,18 @@ NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
   opt->SetStringValue("nlp_scaling_method",
                       options.user_scaling ? "user-scaling" : "gradient-based");
   opt->SetStringValue("mu_strategy", "adaptive");
+  if (warm != nullptr) {
+    // Near a solution: keep the iterate where it is and start with a small
+    // barrier parameter, or IPOPT walks away from the start it was given.
+    opt->SetStringValue("warm_start_init_point", "yes");
+    opt->SetNumericValue("warm_start_bound_push", 1e-9);
+    opt->SetNumericValue("warm_start_bound_frac", 1e-9);
+    opt->SetNumericValue("warm_start_slack_bound_push", 1e-9);
+    opt->SetNumericValue("warm_start_slack_bound_frac", 1e-9);
+    opt->SetNumericValue("warm_start_mult_bound_push", 1e-9);
+    opt->SetStringValue("mu_strategy", "monotone");
+    opt->SetNumericValue("mu_init", 1e-6);
+  }
   const auto start = Clock::now();
   if (app->Initialize() != Ipopt::Solve_Succeeded) throw SolverError("IPOPT failed to initialise");
   const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(tnlp);

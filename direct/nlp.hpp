@@ -4,6 +4,7 @@
 // Sparse matrices are given as (row, col) triplet structures fixed at
 // construction; the Hessian of the Lagrangian sigma f + lambda . g is the lower triangle.
 #include <Eigen/Dense>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,12 @@ class NlpProblem {
                                   std::vector<double>& g) const = 0;
 };
 
+// A primal-dual point of the NLP: x, the constraint multipliers and the bound
+// multipliers, in IPOPT's sign convention.
+struct NlpPoint {
+  Eigen::VectorXd x, lambda, z_lower, z_upper;
+};
+
 struct IpoptOptions {
   double tol = 1e-8;
   double constr_viol_tol = 1e-9;
@@ -39,6 +46,10 @@ struct IpoptOptions {
   bool exact_hessian = true;  // false: L-BFGS (an option only; see issue notes)
   bool user_scaling = true;   // false: IPOPT's own gradient-based scaling
   int print_level = 0;
+  // Start from this primal-dual point (IPOPT's warm_start_init_point, with
+  // small bound pushes and barrier parameter) when its sizes match the NLP:
+  // a neighbouring solution, e.g. the previous step of a continuation.
+  std::optional<NlpPoint> warm_start;
 };
 
 // Ceres-style summary of what the NLP solver did.
@@ -57,6 +68,7 @@ struct NlpSummary {
 
 struct NlpResult {
   Eigen::VectorXd x, lambda, z_lower, z_upper, g;
+  NlpPoint point() const { return {x, lambda, z_lower, z_upper}; }
   NlpSummary summary;
 };
 

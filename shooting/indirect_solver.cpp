@@ -423,7 +423,7 @@ IndirectSolution solve_indirect(std::shared_ptr<const Ocp> ocp, const IndirectGu
   const auto t0 = Clock::now();
   ShootingFunction shooting(ocp, options.shooting);
   const int nz = ocp->nz();
-  if (guess.costate0.size() != nz)
+  if (guess.costate0.size() != nz && guess.unknowns.size() != shooting.size())
     throw InputError("initial costate: expected " + std::to_string(nz) + " values, got " +
                      std::to_string(guess.costate0.size()));
   const double tf0 = std::isnan(guess.tf) ? ocp->data().tf.value : guess.tf;
@@ -431,7 +431,9 @@ IndirectSolution solve_indirect(std::shared_ptr<const Ocp> ocp, const IndirectGu
   const bool trajectory = !guess.s.empty() && guess.z.cols() == static_cast<int>(guess.s.size()) &&
                           guess.costate.cols() == guess.z.cols() && guess.costate.allFinite();
   Eigen::VectorXd x0;
-  if (shooting.arcs() > 1 && trajectory)
+  if (guess.unknowns.size() == shooting.size())
+    x0 = guess.unknowns;
+  else if (shooting.arcs() > 1 && trajectory)
     x0 = shooting.unknowns(guess.costate0, tf0, guess.s, guess.z, guess.costate);
   else
     x0 = shooting.unknowns(guess.costate0, tf0);
@@ -491,6 +493,46 @@ IndirectSolution solve_indirect(std::shared_ptr<const Ocp> ocp, const IndirectGu
   }
   sol.summary.wall_s = seconds_since(t0);
   return sol;
+}
+
+DirectSolution as_direct_solution(const IndirectSolution& is) {
+  DirectSolution d;
+  d.method = "indirect";
+  d.scheme = "shooting";
+  d.tf = is.tf;
+  d.cost = is.cost;
+  d.control_interpolation = Interpolation::piecewise_linear;
+  const Extremal& e = is.extremal;
+  std::vector<int> keep;
+  for (int k = 0; k < static_cast<int>(e.s.size()); ++k)
+    if (keep.empty() || e.s[k] > e.s[keep.back()]) keep.push_back(k);
+  const auto n = static_cast<Eigen::Index>(keep.size());
+  d.z.resize(e.z.rows(), n);
+  d.u.resize(e.u.rows(), n);
+  d.costate.resize(e.costate.rows(), n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    d.s.push_back(e.s[keep[k]]);
+    d.z.col(k) = e.z.col(keep[k]);
+    d.u.col(k) = e.u.col(keep[k]);
+    d.costate.col(k) = e.costate.col(keep[k]);
+  }
+  d.costate0 = is.costate0;
+  d.summary.solver = is.summary.solver;
+  d.summary.converged = is.summary.converged;
+  d.summary.termination = is.summary.termination;
+  // The report prints "<solver>: <termination>"; do not say the solver twice.
+  const std::string prefix = is.summary.solver + ": ";
+  if (d.summary.termination.rfind(prefix, 0) == 0)
+    d.summary.termination = d.summary.termination.substr(prefix.size());
+  if (!is.summary.converged && !is.summary.worst_equation_name.empty())
+    d.summary.termination += "; worst equation: " + is.summary.worst_equation_name;
+  d.summary.iterations = is.summary.iterations;
+  d.summary.wall_s = is.summary.wall_s;
+  d.summary.function_eval_s = is.summary.evaluation_s;
+  d.summary.objective = is.cost.total;
+  d.summary.constraint_violation = is.summary.residual;
+  d.summary.dual_infeasibility = 0.0;
+  return d;
 }
 
 }  // namespace statlin

@@ -118,6 +118,9 @@ struct IndirectOptions {
 // optionally a trajectory (z, lambda, u on normalised times s) from which the
 // interior nodes of multiple shooting and the control warm starts are taken.
 struct IndirectGuess {
+  // The shooting unknowns themselves (e.g. a continuation's prediction); when
+  // their size matches the shooting function they are used as they are.
+  Eigen::VectorXd unknowns;
   Eigen::VectorXd costate0;
   double tf = std::nan("");
   std::vector<double> s;
@@ -139,5 +142,10 @@ struct IndirectSolution {
 
 IndirectSolution solve_indirect(std::shared_ptr<const Ocp> ocp, const IndirectGuess& guess,
                                 const IndirectOptions& options = {});
+
+// The indirect solution in the shape the direct methods write (solution.json,
+// trajectory.csv): the extremal's samples, without the repeated interior nodes
+// of multiple shooting.
+DirectSolution as_direct_solution(const IndirectSolution& solution);
 
 }  // namespace statlin

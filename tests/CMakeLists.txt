@@ -2,7 +2,8 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB STATLIN_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(statlin_tests ${STATLIN_TEST_SOURCES})
-target_link_libraries(statlin_tests PRIVATE statlin_problems statlin_direct statlin_shooting GTest::gtest_main statlin_warnings)
+target_link_libraries(statlin_tests PRIVATE statlin_problems statlin_direct statlin_shooting
+  statlin_continuation GTest::gtest_main statlin_warnings)
 target_compile_definitions(statlin_tests PRIVATE STATLIN_BINARY="$<TARGET_FILE:statlin>"
   STATLIN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(statlin_tests statlin)

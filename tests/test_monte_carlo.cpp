@@ -618,7 +618,7 @@ TEST(MonteCarloCli, PoweredDescentOpenLoopAgreesWithSl) {
   ASSERT_EQ(lines.size(), 202u);
   EXPECT_EQ(lines[0].rfind("t,rel_err_mean,rel_err_cov", 0), 0u) << lines[0];
   const auto header = st::split_csv(lines[0]);
-  EXPECT_EQ(header.size(), 3u + 4u * 5u);
+  EXPECT_EQ(header.size(), 3u + 4u * 5u + 3u);  // ..., u_norm_min, u_norm_mean, u_norm_max
   for (std::size_t k = 1; k < lines.size(); ++k)
     ASSERT_EQ(st::split_csv(lines[k]).size(), header.size()) << k;
   EXPECT_DOUBLE_EQ(std::stod(st::split_csv(lines[1])[0]), 0.0);

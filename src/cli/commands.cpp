@@ -1,4 +1,5 @@
 #include "cli/commands.hpp"
+#include "cli/solution_files.hpp"
 
 #include <cmath>
 #include <filesystem>
@@ -57,6 +58,7 @@ struct MonteCarloArgs {
   long samples = 0;
   long long seed = 1;  // signed, so that a negative seed is an error rather than a wrap-around
   int threads = 1, steps = 10000, outputs = 201;
+  long paths = 0;  // `mc --paths`: samples whose paths go to samples.csv
 };
 
 void add_monte_carlo_options(CLI::App* cmd, MonteCarloArgs& a, bool samples_required) {
@@ -80,6 +82,9 @@ MonteCarloOptions monte_carlo_options(const MonteCarloArgs& a) {
   options.threads = a.threads;
   options.steps = a.steps;
   options.outputs = a.outputs;
+  if (a.paths < 0 || (a.samples > 0 && a.paths > a.samples))
+    throw InputError("--paths must be between 0 and --samples (" + std::to_string(a.samples) + ")");
+  options.paths = a.samples > 0 ? a.paths : 0;
   validate(options);
   options.samples = a.samples;
   return options;
@@ -161,51 +166,6 @@ Action add_simulate_command(CLI::App& app) {
     return 0;
   };
 }
-
-namespace {
-// The indirect solution in the shape the direct methods write (solution.json,
-// trajectory.csv): the extremal's samples, without the repeated interior nodes
-// of multiple shooting.
-DirectSolution direct_form(const IndirectSolution& is) {
-  DirectSolution d;
-  d.method = "indirect";
-  d.scheme = "shooting";
-  d.tf = is.tf;
-  d.cost = is.cost;
-  d.control_interpolation = Interpolation::piecewise_linear;
-  const Extremal& e = is.extremal;
-  std::vector<int> keep;
-  for (int k = 0; k < static_cast<int>(e.s.size()); ++k)
-    if (keep.empty() || e.s[k] > e.s[keep.back()]) keep.push_back(k);
-  const auto n = static_cast<Eigen::Index>(keep.size());
-  d.z.resize(e.z.rows(), n);
-  d.u.resize(e.u.rows(), n);
-  d.costate.resize(e.costate.rows(), n);
-  for (Eigen::Index k = 0; k < n; ++k) {
-    d.s.push_back(e.s[keep[k]]);
-    d.z.col(k) = e.z.col(keep[k]);
-    d.u.col(k) = e.u.col(keep[k]);
-    d.costate.col(k) = e.costate.col(keep[k]);
-  }
-  d.costate0 = is.costate0;
-  d.summary.solver = is.summary.solver;
-  d.summary.converged = is.summary.converged;
-  d.summary.termination = is.summary.termination;
-  // The report prints "<solver>: <termination>"; do not say the solver twice.
-  const std::string prefix = is.summary.solver + ": ";
-  if (d.summary.termination.rfind(prefix, 0) == 0)
-    d.summary.termination = d.summary.termination.substr(prefix.size());
-  if (!is.summary.converged && !is.summary.worst_equation_name.empty())
-    d.summary.termination += "; worst equation: " + is.summary.worst_equation_name;
-  d.summary.iterations = is.summary.iterations;
-  d.summary.wall_s = is.summary.wall_s;
-  d.summary.function_eval_s = is.summary.evaluation_s;
-  d.summary.objective = is.cost.total;
-  d.summary.constraint_violation = is.summary.residual;
-  d.summary.dual_infeasibility = 0.0;
-  return d;
-}
-}  // namespace
 
 Action add_solve_command(CLI::App& app) {
   struct Args {
@@ -308,34 +268,8 @@ Action add_solve_command(CLI::App& app) {
       io.shooting.arcs = a->arcs;
       io.newton.max_wall_s = a->max_wall;
       const IndirectSolution is = solve_indirect(problem.ocp, ig, io);
-      sol = direct_form(is);
-      nlohmann::json maximum = nullptr;
-      if (!is.extremal.s.empty()) {
-        const MaximumConditionCheck mc =
-            check_maximum_condition(Hamiltonian(problem.ocp), is.extremal);
-        maximum = {
-            {"worst_gap", mc.worst_gap},
-            {"worst_relative_gap", mc.worst_relative_gap},
-            {"worst_t", mc.worst_t},
-            {"nodes", mc.nodes},
-            {"samples_per_node", mc.samples_per_node},
-            {"meaning",
-             "max over nodes and sampled admissible v of H~(v) - H~(u*); <= 0 at a maximum"}};
-      }
-      indirect_json = {{"initialisation", origin},
-                       {"arcs", a->arcs},
-                       {"unknowns", is.unknown_names},
-                       {"equations", is.equation_names},
-                       {"shooting_residual", to_json_array(is.residual)},
-                       {"residual_history", is.summary.residual_history},
-                       {"newton_iterations", is.summary.iterations},
-                       {"kinsol_runs", is.summary.kinsol_runs},
-                       {"jacobian_evaluations", is.summary.jacobian_evaluations},
-                       {"recoverable_failures", is.summary.recoverable_failures},
-                       {"scaled_residual", is.summary.scaled_residual},
-                       {"worst_equation", is.summary.worst_equation_name},
-                       {"report", is.summary.report()},
-                       {"maximum_condition", maximum}};
+      sol = as_direct_solution(is);
+      indirect_json = indirect_block(problem.ocp, is, origin, a->arcs);
     } else if (a->method == "direct") {
       sol = solve_collocation(problem.ocp, options, start);
     } else if (a->method == "multiple-shooting") {
@@ -346,15 +280,8 @@ Action add_solve_command(CLI::App& app) {
     } else {
       sol = solve_single_shooting_nlopt(problem.ocp, options.nodes - 1, 1e-10, a->max_iter, start);
     }
-    const SolutionChecks checks = check_solution(problem.ocp, sol);
-    nlohmann::json j = solution_json(*problem.ocp, sol, checks, problem.entry.name,
-                                     problem.config.to_json(), problem.config.to_toml());
-    if (indirect) j["indirect"] = indirect_json;
-    ensure_directory(a->out);
     const std::filesystem::path dir(a->out);
-    write_file_atomically((dir / "solution.json").string(), j.dump(2) + "\n");
-    write_file_atomically((dir / "trajectory.csv").string(),
-                          solution_trajectory_csv(*problem.ocp, sol));
+    write_solution_files(dir, problem, sol, indirect_json);
     std::cout << sol.summary.report() << "\n";
     std::printf(
         "tf %.6g s, cost %.10g (fuel %.6g, terminal cov %.6g, running cov %.6g, regularization "
@@ -380,6 +307,9 @@ Action add_mc_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("mc", "Monte Carlo of a solution's control law on the true SDE");
   cmd->add_option("solution", a->solution, "solution.json")->required();
   add_monte_carlo_options(cmd, a->mc, /*samples_required=*/true);
+  cmd->add_option("--paths", a->mc.paths,
+                  "record the first K samples' states and control norm at every output time "
+                  "in samples.csv (0..samples)");
   cmd->add_option("--out", a->out, "output directory")->required();
   return [a] {
     const MonteCarloOptions options = monte_carlo_options(a->mc);
@@ -403,6 +333,8 @@ Action add_mc_command(CLI::App& app) {
     const std::filesystem::path dir(a->out);
     write_file_atomically((dir / "mc.json").string(), j.dump(2) + "\n");
     write_file_atomically((dir / "mc_errors.csv").string(), mc_errors_csv(ocp, mc, errors));
+    if (options.paths > 0)
+      write_file_atomically((dir / "samples.csv").string(), samples_csv(ocp, mc));
     const Eigen::VectorXd sl_std =
         ocp.covariance(sl.z.col(sl.z.cols() - 1).data()).diagonal().cwiseMax(0.0).cwiseSqrt();
     std::cout << "state     SL std        MC std (95% CI)\n";

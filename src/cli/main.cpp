@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   auto solve = statlin::cli::add_solve_command(app);
   auto mc = statlin::cli::add_mc_command(app);
   auto accessibility = statlin::cli::add_accessibility_command(app);
+  auto continuation = statlin::cli::add_continue_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -29,6 +30,7 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("solve")) return solve();
     if (app.got_subcommand("mc")) return mc();
     if (app.got_subcommand("accessibility")) return accessibility();
+    if (app.got_subcommand("continue")) return continuation();
   } catch (const statlin::InputError& e) {
     std::cerr << "statlin: " << e.what() << "\n";
     return 2;

@@ -26,7 +26,7 @@ std::vector<std::string> split(const std::string& line) {
 }
 }  // namespace
 
-CsvTable read_csv(const std::string& path) {
+CsvTable read_csv(const std::string& path, bool allow_nan) {
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot read file");
   CsvTable table;
@@ -48,7 +48,8 @@ CsvTable read_csv(const std::string& path) {
     for (const auto& c : cells) {
       char* end = nullptr;
       const double v = std::strtod(c.c_str(), &end);
-      if (c.empty() || end == nullptr || *end != '\0' || !std::isfinite(v))
+      if (c.empty() || end == nullptr || *end != '\0' ||
+          !(std::isfinite(v) || (allow_nan && std::isnan(v))))
         throw InputError(path + ":" + std::to_string(lineno) + ": not a finite number: '" + c +
                          "'");
       row.push_back(v);

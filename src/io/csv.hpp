@@ -11,8 +11,10 @@ struct CsvTable {
   std::vector<std::vector<double>> rows;
 };
 
-// Throws InputError naming the file (and line) for anything malformed.
-CsvTable read_csv(const std::string& path);
+// Throws InputError naming the file (and line) for anything malformed; a
+// non-finite number is malformed unless `allow_nan` (then "nan" marks a value
+// that does not exist, e.g. the tf of a rejected continuation step).
+CsvTable read_csv(const std::string& path, bool allow_nan = false);
 
 // Rows formatted with 17 significant digits (round-trip exact).
 std::string format_csv(const std::vector<std::string>& header,

@@ -56,6 +56,7 @@ nlohmann::json mc_json(const Ocp& ocp, const MonteCarloResult& mc, const MomentE
   j["sl_final_std"] = to_json_array(ocp.covariance(zf).diagonal().cwiseMax(0.0).cwiseSqrt());
   j["max_rel_err_mean"] = errors.max_rel_err_mean;
   j["max_rel_err_cov"] = errors.max_rel_err_cov;
+  j["paths"] = mc.options.paths;
   j["scheme"] = "Euler-Maruyama (exact saturation for feedback laws)";
   return j;
 }
@@ -69,6 +70,7 @@ std::string mc_errors_csv(const Ocp& ocp, const MonteCarloResult& mc, const Mome
     header.push_back("mc_std_" + s);
     header.push_back("sl_std_" + s);
   }
+  for (const char* c : {"u_norm_min", "u_norm_mean", "u_norm_max"}) header.push_back(c);
   std::vector<std::vector<double>> rows;
   for (std::size_t k = 0; k < errors.t.size(); ++k) {
     std::vector<double> row{errors.t[k], errors.rel_err_mean[k], errors.rel_err_cov[k]};
@@ -78,7 +80,29 @@ std::string mc_errors_csv(const Ocp& ocp, const MonteCarloResult& mc, const Mome
       row.push_back(std::sqrt(std::max(0.0, mc.cov[k](i, i))));
       row.push_back(errors.sl_std(i, k));
     }
+    row.push_back(mc.control_norm_min(k));
+    row.push_back(mc.control_norm_mean(k));
+    row.push_back(mc.control_norm_max(k));
     rows.push_back(std::move(row));
+  }
+  return format_csv(header, rows);
+}
+
+std::string samples_csv(const Ocp& ocp, const MonteCarloResult& mc) {
+  std::vector<std::string> header{"sample", "t"};
+  for (const auto& s : ocp.data().state_names) header.push_back(s);
+  header.push_back("u_norm");
+  std::vector<std::vector<double>> rows;
+  const int M = static_cast<int>(mc.t.size());
+  rows.reserve(mc.path_states.size() * M);
+  for (std::size_t i = 0; i < mc.path_states.size(); ++i) {
+    const Eigen::MatrixXd& x = mc.path_states[i];
+    for (int k = 0; k < M; ++k) {
+      std::vector<double> row{static_cast<double>(i), mc.t[k]};
+      for (int r = 0; r < x.rows(); ++r) row.push_back(x(r, k));
+      row.push_back(mc.path_control_norm(static_cast<Eigen::Index>(i), k));
+      rows.push_back(std::move(row));
+    }
   }
   return format_csv(header, rows);
 }

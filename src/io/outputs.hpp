@@ -17,8 +17,13 @@ std::string trajectory_csv(const Ocp& ocp, const Trajectory& trajectory);
 nlohmann::json mc_json(const Ocp& ocp, const MonteCarloResult& mc, const MomentErrors& errors,
                        const Trajectory& sl);
 
-// mc_errors.csv: t, rel_err_mean, rel_err_cov, then per state the MC and SL mean and std.
+// mc_errors.csv: t, rel_err_mean, rel_err_cov, then per state the MC and SL mean and std,
+// then u_norm_min, u_norm_mean, u_norm_max (the realised control norm over all samples).
 std::string mc_errors_csv(const Ocp& ocp, const MonteCarloResult& mc, const MomentErrors& errors);
+
+// samples.csv: sample, t, <state names>..., u_norm; one row per recorded sample
+// per snapshot, sample by sample (MonteCarloOptions::paths).
+std::string samples_csv(const Ocp& ocp, const MonteCarloResult& mc);
 
 // Arrays of doubles for JSON, with non-finite values as null.
 nlohmann::json to_json_array(const Eigen::VectorXd& v);

@@ -1,8 +1,10 @@
 #include "montecarlo/monte_carlo.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -62,41 +64,91 @@ struct MomentAccumulator {
   }
 };
 
+// Min, max and mean of the realised control norm at every snapshot. The mean is
+// Welford's and merged like the moments (in block order), so samples that all
+// realise the same norm give exactly that norm, and min <= mean <= max.
+struct NormBand {
+  long count = 0;
+  std::vector<double> min, max, mean;
+
+  explicit NormBand(int M)
+      : min(M, std::numeric_limits<double>::infinity()),
+        max(M, -std::numeric_limits<double>::infinity()),
+        mean(M, 0.0) {}
+
+  // One sample's norms at the M snapshots.
+  void add(const double* norms) {
+    ++count;
+    const double inv_count = 1.0 / static_cast<double>(count);
+    for (std::size_t k = 0; k < mean.size(); ++k) {
+      min[k] = std::min(min[k], norms[k]);
+      max[k] = std::max(max[k], norms[k]);
+      mean[k] += (norms[k] - mean[k]) * inv_count;
+    }
+  }
+  void merge(const NormBand& b) {
+    if (b.count == 0) return;
+    if (count == 0) {
+      *this = b;
+      return;
+    }
+    const double wm = static_cast<double>(b.count) / static_cast<double>(count + b.count);
+    for (std::size_t k = 0; k < mean.size(); ++k) {
+      min[k] = std::min(min[k], b.min[k]);
+      max[k] = std::max(max[k], b.max[k]);
+      mean[k] += (b.mean[k] - mean[k]) * wm;
+    }
+    count += b.count;
+  }
+};
+
+// What one block of samples accumulates.
+struct BlockResult {
+  MomentAccumulator moments;
+  NormBand norms;
+  BlockResult(int nx, int M) : moments(nx, M), norms(M) {}
+};
+
 // What simulating one sample needs, passed by value so that the compiler keeps
 // it in registers across the opaque (virtual) model calls of the hot loop.
 struct SamplePlan {
   int nx, nu, nw, nw_max;
   int outputs, stride;  // snapshots, steps between two snapshots
   double dt, sqrt_dt;
-  const double* u_steps;  // nu x steps, column-major
+  const double* u_steps;      // nu x steps, column-major
+  const double* u_snapshots;  // nu x outputs: the control applied from each snapshot on
 };
 
 // Per-thread scratch, allocated once.
 struct SampleScratch {
-  std::vector<double> b, delta, G, dW;
+  std::vector<double> b, delta, G, dW, norms;
   explicit SampleScratch(const SamplePlan& p)
       : b(p.nx),
         delta(p.nx),
         G(static_cast<std::size_t>(p.nx) * p.nw_max),
-        dW(static_cast<std::size_t>(p.stride) * p.nw) {}
+        dW(static_cast<std::size_t>(p.stride) * p.nw),
+        norms(p.outputs) {}
 };
 
 // Euler–Maruyama from x (the initial state, overwritten by the state at tf)
 // with the sample's stream, and Welford updates of `acc` (whose count already
-// includes this sample) at every snapshot. These are exactly the
-// floating-point operations of the straightforward Eigen version, in the same
+// includes this sample) at every snapshot, where it also stores the realised
+// control norm in scratch.norms and, unless `path` is null, the state in
+// column k of `path` (nx x outputs); neither touches x or the moments. These
+// are exactly the floating-point operations of the straightforward Eigen version, in the same
 // order, so the results are bitwise those of earlier statlin versions; what
 // changed is no temporaries, no integer division per step, and each
 // interval's Brownian increments drawn in one go (the same numbers in the same
 // order from the same stream).
 void simulate_sample(const Ocp& ocp, const SamplePlan p, SampleStream& rng, double* x,
-                     MomentAccumulator& acc, SampleScratch& scratch) {
+                     MomentAccumulator& acc, SampleScratch& scratch, double* path) {
   const int nx = p.nx, nu = p.nu, nw = p.nw, nw_max = p.nw_max;
   const double dt = p.dt;
   double* const b = scratch.b.data();
   double* const delta = scratch.delta.data();
   double* const G = scratch.G.data();
   double* const dW = scratch.dW.data();
+  double* const norms = scratch.norms.data();
   const double inv_count = 1.0 / static_cast<double>(acc.count);
   // mean += delta / n; comoment += delta (x - new mean)^T.
   auto snapshot = [&](int k) {
@@ -108,6 +160,8 @@ void simulate_sample(const Ocp& ocp, const SamplePlan p, SampleStream& rng, doub
       const double after = x[c] - mean[c];
       for (int r = 0; r < nx; ++r) C[r + c * nx] += after * delta[r];
     }
+    norms[k] = ocp.control_norm(x, p.u_snapshots + static_cast<std::size_t>(k) * nu);
+    if (path != nullptr) std::copy(x, x + nx, path + static_cast<std::size_t>(k) * nx);
   };
   snapshot(0);
   const double* u = p.u_steps;
@@ -136,6 +190,9 @@ void validate(const MonteCarloOptions& options) {
   if (options.outputs < 2) throw InputError("--outputs must be at least 2");
   if (options.steps < 1 || options.steps % (options.outputs - 1) != 0)
     throw InputError("--steps must be a positive multiple of --outputs minus 1");
+  if (options.paths < 0 || options.paths > options.samples)
+    throw InputError("--paths must be between 0 and --samples (" + std::to_string(options.samples) +
+                     ")");
 }
 
 MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& law,
@@ -156,6 +213,11 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
     const double s = static_cast<double>(k) / steps;
     law.evaluate(s, law.interval_of(s), params.data(), u_steps.col(k).data());
   }
+  // The control applied from each snapshot on (the step's), and at tf the law's value there.
+  const int stride = steps / (M - 1);
+  Eigen::MatrixXd u_snapshots(nu, M);
+  for (int k = 0; k + 1 < M; ++k) u_snapshots.col(k) = u_steps.col(k * stride);
+  law.evaluate(1.0, law.interval_of(1.0), params.data(), u_snapshots.col(M - 1).data());
   // x0 = m0 + L xi with L L^T = P0 (P0 is only semi-definite in general).
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(ocp.data().P0);
   const Eigen::MatrixXd L =
@@ -165,27 +227,35 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
   const long N = options.samples;
   const long block_size = std::max<long>(16, (N + 255) / 256);
   const long blocks = (N + block_size - 1) / block_size;
-  std::vector<std::unique_ptr<MomentAccumulator>> block_moments(blocks);
+  std::vector<std::unique_ptr<BlockResult>> block_results(blocks);
   Eigen::MatrixXd finals(nx, N);
+  // Written by sample index by whichever thread simulates the sample.
+  const long paths = options.paths;
+  std::vector<Eigen::MatrixXd> path_states(paths, Eigen::MatrixXd(nx, M));
+  Eigen::MatrixXd path_control_norm(paths, M);
   std::atomic<long> next_block{0};
   std::mutex error_mutex;
   std::string error;
 
-  const SamplePlan plan{
-      nx, nu, ocp.nw(), ocp.nw_max(), M, steps / (M - 1), dt, std::sqrt(dt), u_steps.data()};
+  const SamplePlan plan{nx,     nu, ocp.nw(),      ocp.nw_max(),   M,
+                        stride, dt, std::sqrt(dt), u_steps.data(), u_snapshots.data()};
   auto worker = [&] {
     SampleScratch scratch(plan);
     Eigen::VectorXd x(nx), xi0(nx);
     for (long blk; (blk = next_block.fetch_add(1)) < blocks;) {
-      block_moments[blk] = std::make_unique<MomentAccumulator>(nx, M);
-      MomentAccumulator& acc = *block_moments[blk];
+      block_results[blk] = std::make_unique<BlockResult>(nx, M);
+      MomentAccumulator& acc = block_results[blk]->moments;
       const long first = blk * block_size, last = std::min(N, first + block_size);
       for (long i = first; i < last; ++i) {
         SampleStream rng(options.seed, static_cast<std::uint64_t>(i));
         for (int j = 0; j < nx; ++j) xi0(j) = rng.normal();
         x = m0 + L * xi0;
         ++acc.count;
-        simulate_sample(ocp, plan, rng, x.data(), acc, scratch);
+        simulate_sample(ocp, plan, rng, x.data(), acc, scratch,
+                        i < paths ? path_states[i].data() : nullptr);
+        block_results[blk]->norms.add(scratch.norms.data());
+        if (i < paths)
+          path_control_norm.row(i) = Eigen::Map<const Eigen::RowVectorXd>(scratch.norms.data(), M);
         if (!x.allFinite()) {
           std::lock_guard<std::mutex> lock(error_mutex);
           if (error.empty())
@@ -203,7 +273,11 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
   if (!error.empty()) throw SolverError(error);
 
   MomentAccumulator total(nx, M);
-  for (const auto& b : block_moments) total.merge(*b);
+  NormBand band(M);
+  for (const auto& b : block_results) {
+    total.merge(b->moments);
+    band.merge(b->norms);
+  }
 
   MonteCarloResult r;
   r.options = options;
@@ -218,6 +292,11 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
     r.cov[k] =
         Eigen::Map<const Eigen::MatrixXd>(total.comoment(k), nx, nx) / static_cast<double>(N - 1);
   }
+  r.control_norm_min = Eigen::Map<const Eigen::VectorXd>(band.min.data(), M);
+  r.control_norm_mean = Eigen::Map<const Eigen::VectorXd>(band.mean.data(), M);
+  r.control_norm_max = Eigen::Map<const Eigen::VectorXd>(band.max.data(), M);
+  r.path_states = std::move(path_states);
+  r.path_control_norm = std::move(path_control_norm);
 
   // Final-time statistics with their confidence half-widths, two passes in sample order.
   const double n = static_cast<double>(N);

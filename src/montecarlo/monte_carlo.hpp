@@ -12,7 +12,9 @@
 // Reproducibility: samples are split into fixed blocks (their size depends on
 // the sample count only); each block is simulated and accumulated in order
 // from per-sample random streams, and the blocks are merged in order. The
-// result is bitwise identical for any thread count.
+// result is bitwise identical for any thread count. Sample paths are recorded
+// by sample index inside the block that simulates the sample, so they are too,
+// and recording them changes no other number.
 #include <Eigen/Dense>
 #include <cstdint>
 #include <vector>
@@ -29,6 +31,7 @@ struct MonteCarloOptions {
   int threads = 1;
   int steps = 10000;  // Euler–Maruyama steps on [0, tf]
   int outputs = 201;  // moment snapshots, uniform in t (steps must be a multiple of outputs - 1)
+  long paths = 0;     // record the full state of samples 0 .. paths-1 at every snapshot
 };
 
 struct MonteCarloResult {
@@ -40,10 +43,18 @@ struct MonteCarloResult {
   // At tf, with 95% confidence half-widths (from the sample fourth moments).
   Eigen::VectorXd final_mean, final_std, final_mean_ci, final_std_ci;
   Eigen::MatrixXd final_cov, final_cov_ci;
+  // The control norm each sample realises at each snapshot, ocp.control_norm(x, u)
+  // at the sample's state x with the control u the law applies from that
+  // snapshot on (at tf: the law at tf): its min, mean and max over all samples.
+  Eigen::VectorXd control_norm_min, control_norm_mean, control_norm_max;  // M
+  // Samples 0 .. paths-1: the state (nx x M each) and that control norm (paths x M).
+  std::vector<Eigen::MatrixXd> path_states;
+  Eigen::MatrixXd path_control_norm;
 };
 
 // Throws InputError for bad options (samples < 2, threads < 1, steps not a
-// multiple of outputs - 1) and SolverError when a sample leaves the finite numbers.
+// multiple of outputs - 1, paths outside 0 .. samples) and SolverError when a
+// sample leaves the finite numbers.
 MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& law,
                                  const MonteCarloOptions& options);
 

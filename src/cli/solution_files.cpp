@@ -1,0 +1,54 @@
+#include "cli/solution_files.hpp"
+
+#include "direct/solution_output.hpp"
+#include "io/atomic_file.hpp"
+#include "io/outputs.hpp"
+#include "shooting/maximum_condition.hpp"
+
+namespace statlin::cli {
+
+nlohmann::json indirect_block(std::shared_ptr<const Ocp> ocp, const IndirectSolution& is,
+                              const std::string& initialisation, int arcs) {
+  nlohmann::json maximum = nullptr;
+  if (!is.extremal.s.empty()) {
+    const MaximumConditionCheck mc = check_maximum_condition(Hamiltonian(ocp), is.extremal);
+    maximum = {{"worst_gap", mc.worst_gap},
+               {"worst_relative_gap", mc.worst_relative_gap},
+               {"worst_t", mc.worst_t},
+               {"nodes", mc.nodes},
+               {"samples_per_node", mc.samples_per_node},
+               {"meaning",
+                "max over nodes and sampled admissible v of H~(v) - H~(u*); <= 0 at a maximum"}};
+  }
+  return {{"initialisation", initialisation},
+          {"arcs", arcs},
+          {"unknowns", is.unknown_names},
+          {"unknown_values", to_json_array(is.unknowns)},
+          {"equations", is.equation_names},
+          {"shooting_residual", to_json_array(is.residual)},
+          {"residual_history", is.summary.residual_history},
+          {"newton_iterations", is.summary.iterations},
+          {"kinsol_runs", is.summary.kinsol_runs},
+          {"jacobian_evaluations", is.summary.jacobian_evaluations},
+          {"recoverable_failures", is.summary.recoverable_failures},
+          {"scaled_residual", is.summary.scaled_residual},
+          {"worst_equation", is.summary.worst_equation_name},
+          {"report", is.summary.report()},
+          {"maximum_condition", maximum}};
+}
+
+nlohmann::json write_solution_files(const std::filesystem::path& dir,
+                                    const ProblemInstance& problem, const DirectSolution& solution,
+                                    const nlohmann::json& indirect) {
+  const SolutionChecks checks = check_solution(problem.ocp, solution);
+  nlohmann::json j = solution_json(*problem.ocp, solution, checks, problem.entry.name,
+                                   problem.config.to_json(), problem.config.to_toml());
+  if (!indirect.is_null()) j["indirect"] = indirect;
+  ensure_directory(dir.string());
+  write_file_atomically((dir / "solution.json").string(), j.dump(2) + "\n");
+  write_file_atomically((dir / "trajectory.csv").string(),
+                        solution_trajectory_csv(*problem.ocp, solution));
+  return j;
+}
+
+}  // namespace statlin::cli

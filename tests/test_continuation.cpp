@@ -1,0 +1,307 @@
+// The continuation driver: paths checked against closed forms, against
+// independent solves, and through the `continue` command's files.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "cli_run.hpp"
+#include "continuation/continuation.hpp"
+#include "core/errors.hpp"
+#include "io/csv.hpp"
+#include "registry.hpp"
+
+namespace statlin {
+namespace {
+
+// The double integrator x'' = u, min int (c + u^2/2) dt from (0, 0) to (1, 0)
+// with tf free: tf = (18/c)^(1/4), u = 6/tf^2 - 12 t/tf^3, so in the maximum
+// form lambda(0) = (12/tf^3, 6/tf^2).
+OcpAt double_integrator_at() {
+  return [](double c) {
+    char v[64];
+    std::snprintf(v, sizeof v, "time_weight=%.17g", c);
+    return load_problem("double_integrator", {"tf_free=true", v}).ocp;
+  };
+}
+double closed_form_tf(double c) {
+  return std::pow(18.0 / c, 0.25);
+}
+
+PathPoint double_integrator_start(const OcpAt& at, double c) {
+  IndirectGuess g;
+  g.costate0 = Eigen::Vector2d(10.0, 5.0);
+  g.tf = 1.5;
+  return indirect_start(at, c, g, IndirectOptions{});
+}
+
+void expect_closed_form(const PathPoint& p) {
+  const double tf = closed_form_tf(p.value);
+  EXPECT_NEAR(p.solution.tf, tf, 1e-8 * tf) << "c = " << p.value;
+  EXPECT_NEAR(p.solution.costate0(0), 12 / std::pow(tf, 3), 1e-7 * 12 / std::pow(tf, 3));
+  EXPECT_NEAR(p.solution.costate0(1), 6 / std::pow(tf, 2), 1e-7 * 6 / std::pow(tf, 2));
+}
+
+TEST(Continuation, EveryPredictorFollowsTheClosedFormOfTheDoubleIntegrator) {
+  const OcpAt at = double_integrator_at();
+  for (const Predictor predictor : {Predictor::constant, Predictor::secant, Predictor::tangent}) {
+    ContinuationOptions o;
+    o.from = 1.0;
+    o.to = 100.0;
+    o.geometric = true;
+    o.predictor = predictor;
+    int points = 0;
+    double last_value = 0.0;
+    const auto r =
+        continue_solution(at, double_integrator_start(at, 1.0), o, [&](const PathStep& s) {
+          if (s.point == nullptr) return;
+          expect_closed_form(*s.point);
+          last_value = s.point->value;
+          ++points;
+        });
+    EXPECT_TRUE(r.completed) << r.reason;
+    EXPECT_GE(points, 3);
+    EXPECT_EQ(last_value, 100.0);  // lands exactly on `to`
+    EXPECT_TRUE(r.events.empty());
+  }
+}
+
+TEST(Continuation, PseudoArclengthReachesTheSameEndAndSeesNoFold) {
+  const OcpAt at = double_integrator_at();
+  ContinuationOptions o;
+  o.from = 1.0;
+  o.to = 100.0;
+  o.geometric = true;
+  o.arclength = true;
+  std::vector<double> det_signs, dtau;
+  double last_value = 0.0;
+  const auto r = continue_solution(at, double_integrator_start(at, 1.0), o, [&](const PathStep& s) {
+    if (s.point == nullptr) return;
+    expect_closed_form(*s.point);
+    det_signs.push_back(s.point->det_sign);
+    dtau.push_back(s.point->dtau_ds);
+    last_value = s.point->value;
+  });
+  ASSERT_TRUE(r.completed) << r.reason;
+  EXPECT_EQ(last_value, 100.0);
+  EXPECT_TRUE(r.events.empty());
+  // Along a branch without folds the parameter keeps increasing and the
+  // augmented determinant keeps its sign (the last point is a natural landing).
+  for (std::size_t i = 0; i + 1 < dtau.size(); ++i) {
+    EXPECT_GT(dtau[i], 0.0);
+    EXPECT_EQ(det_signs[i], det_signs[0]);
+    EXPECT_NE(det_signs[i], 0.0);
+  }
+}
+
+TEST(Continuation, TangentMatchesTheClosedFormDerivative) {
+  const OcpAt at = double_integrator_at();
+  const double c = 2.0;
+  PathPoint p = double_integrator_start(at, c);
+  double det_sign = 0.0;
+  const Eigen::VectorXd dy = indirect_tangent(at, p, IndirectOptions{}, 1e-5, &det_sign);
+  // Unknowns (lambda1(0), lambda2(0), tf); tf = (18/c)^(1/4).
+  const double tf = closed_form_tf(c), dtf = -0.25 * tf / c;
+  const Eigen::Vector3d exact(-36 / std::pow(tf, 4) * dtf, -12 / std::pow(tf, 3) * dtf, dtf);
+  ASSERT_EQ(dy.size(), 3);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(dy(i), exact(i), 1e-6 * exact.cwiseAbs().maxCoeff());
+  EXPECT_NE(det_sign, 0.0);
+}
+
+TEST(Continuation, TangentAgreesWithDifferencesOfSolvedPointsOnProblem5) {
+  // The barrier weight of the open-loop descent (printed data): the tangent
+  // -S_Y^-1 S_theta against the central difference of two converged solves.
+  const OcpAt at = [](double eps_b) {
+    char v[64];
+    std::snprintf(v, sizeof v, "eps_b=%.17g", eps_b);
+    return load_problem("powered_descent_open_loop_as_printed", {v}).ocp;
+  };
+  const auto direct = solve_collocation(at(1e7), [] {
+    DirectOptions d;
+    d.nodes = 41;
+    return d;
+  }());
+  ASSERT_TRUE(direct.summary.converged);
+  const PathPoint p = indirect_start(at, 1e7, guess_from_direct(direct), IndirectOptions{});
+  const double h = 1e4;
+  const Eigen::VectorXd dy = indirect_tangent(at, p, IndirectOptions{}, h);
+  IndirectGuess g;
+  g.unknowns = p.unknowns;
+  g.s = p.solution.s;
+  g.u = p.solution.u;
+  const PathPoint lo = indirect_start(at, 1e7 - h, g, IndirectOptions{});
+  const PathPoint hi = indirect_start(at, 1e7 + h, g, IndirectOptions{});
+  const Eigen::VectorXd fd = (hi.unknowns - lo.unknowns) / (2 * h);
+  const double scale = fd.cwiseAbs().maxCoeff();
+  ASSERT_GT(scale, 0.0);
+  EXPECT_LT((dy - fd).cwiseAbs().maxCoeff(), 1e-3 * scale);
+  // tf grows with the barrier weight (the thrust is pushed off its maximum).
+  EXPECT_GT(dy(dy.size() - 1), 0.0);
+}
+
+TEST(Continuation, DirectPathAgreesWithAColdSolveAtItsEnd) {
+  const OcpAt at = [](double s) {
+    char v[64];
+    std::snprintf(v, sizeof v, "sigma_scale=%.17g", s);
+    return load_problem("powered_descent_open_loop_as_printed", {v}).ocp;
+  };
+  ContinuationOptions o;
+  o.method = ContinuationMethod::direct;
+  o.direct.nodes = 21;
+  o.from = 1.0;
+  o.to = 3.0;
+  o.first_step = 1.0;
+  const PathPoint start = direct_start(at, 1.0, nullptr, o.direct);
+  std::optional<PathPoint> last;
+  const auto r = continue_solution(at, start, o, [&](const PathStep& s) {
+    if (s.point != nullptr) last = *s.point;
+  });
+  ASSERT_TRUE(r.completed) << r.reason;
+  ASSERT_TRUE(last);
+  EXPECT_EQ(last->value, 3.0);
+  const DirectSolution cold = solve_collocation(at(3.0), o.direct);
+  ASSERT_TRUE(cold.summary.converged);
+  EXPECT_NEAR(last->solution.tf, cold.tf, 1e-6 * cold.tf);
+  EXPECT_NEAR(last->solution.cost.total, cold.cost.total, 1e-6 * std::abs(cold.cost.total));
+  // More noise, more final dispersion.
+  EXPECT_GT(last->solution.cost.terminal_cov, start.solution.cost.terminal_cov);
+}
+
+TEST(Continuation, AStepThatCannotBeCorrectedEndsThePathCleanly) {
+  const OcpAt at = double_integrator_at();
+  ContinuationOptions o;
+  o.from = 1.0;
+  o.to = 1e4;
+  o.geometric = true;
+  o.predictor = Predictor::constant;
+  // One Newton iteration per correction and no room to shrink the step.
+  o.indirect.newton.max_iterations = 1;
+  o.indirect.refine_integration = false;
+  o.first_step = o.min_step = o.max_step = std::log(1e4);
+  int rejected = 0;
+  const auto r = continue_solution(at, double_integrator_start(at, 1.0), o,
+                                   [&](const PathStep& s) { rejected += !s.accepted; });
+  EXPECT_FALSE(r.completed);
+  EXPECT_NE(r.reason.find("minimum step"), std::string::npos) << r.reason;
+  EXPECT_EQ(rejected, 1);
+  EXPECT_EQ(r.accepted, 0);
+}
+
+TEST(Continuation, BadOptionsAreInputErrors) {
+  const OcpAt at = double_integrator_at();
+  const PathPoint p = double_integrator_start(at, 1.0);
+  ContinuationOptions o;
+  o.from = 0.0;
+  o.to = 1.0;
+  o.geometric = true;
+  EXPECT_THROW(continue_solution(at, p, o), InputError);
+  o.geometric = false;
+  o.method = ContinuationMethod::direct;
+  o.predictor = Predictor::tangent;
+  EXPECT_THROW(continue_solution(at, p, o), InputError);
+}
+
+// ---- the command ------------------------------------------------------------
+
+namespace fs = std::filesystem;
+namespace st = statlin::testing;
+
+std::vector<std::string> words(const std::string& text) {
+  std::vector<std::string> w;
+  std::stringstream in(text);
+  std::string x;
+  while (in >> x) w.push_back(x);
+  return w;
+}
+
+TEST(ContinueCommand, WritesThePathAndResumesAnInterruptedOne) {
+  const st::TempDir tmp;
+  const std::string dir = tmp / "path";
+  const auto base = words(
+      "continue double_integrator --param time_weight --from 1 --to 100 --set tf_free=true "
+      "--first-step 0.5");
+  auto with = [&](std::vector<std::string> extra) {
+    auto v = base;
+    v.insert(v.end(), extra.begin(), extra.end());
+    return v;
+  };
+  // Interrupted after two steps: exit 1, the path so far kept.
+  auto r = st::run_statlin(with({"--max-steps", "2", "--out", dir}), tmp);
+  EXPECT_EQ(r.code, 1) << r.err;
+  const CsvTable part = read_csv(dir + "/path.csv", true);
+  ASSERT_EQ(part.rows.size(), 3u);  // the start and two steps
+  const std::vector<std::string> contract{"step",       "value",    "accepted",  "converged",
+                                          "tf",         "cost",     "std_x",     "std_v",
+                                          "iterations", "residual", "step_size", "wall_s"};
+  for (std::size_t i = 0; i < contract.size(); ++i) EXPECT_EQ(part.header[i], contract[i]);
+  for (const auto& row : part.rows)
+    if (row[2] == 1.0)
+      EXPECT_TRUE(fs::exists(fs::path(dir) / ("step-" + std::to_string(static_cast<int>(row[0]))) /
+                             "solution.json"));
+  r = st::run_statlin({"continue", "--resume", dir}, tmp);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const CsvTable full = read_csv(dir + "/path.csv", true);
+  ASSERT_GT(full.rows.size(), part.rows.size());
+  for (std::size_t k = 0; k < full.rows.size(); ++k) EXPECT_EQ(full.rows[k][0], double(k));
+  const auto& end = full.rows.back();
+  EXPECT_EQ(end[1], 100.0);
+  EXPECT_EQ(end[2], 1.0);
+  EXPECT_NEAR(end[4], closed_form_tf(100.0), 1e-8);
+  std::ifstream in(dir + "/continuation.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j.at("status"), "completed");
+  EXPECT_TRUE(st::temporary_files_in(dir).empty());
+  // The same path uninterrupted reaches the same end.
+  const std::string dir2 = tmp / "whole";
+  r = st::run_statlin(with({"--out", dir2}), tmp);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const CsvTable whole = read_csv(dir2 + "/path.csv", true);
+  EXPECT_NEAR(whole.rows.back()[4], end[4], 1e-10);
+}
+
+TEST(ContinueCommand, RejectsBadInputWithExitCode2) {
+  const st::TempDir tmp;
+  const std::string dir = tmp / "bad";
+  auto r = st::run_statlin(
+      words("continue double_integrator --param x0 --from 1 --to 2 --out " + dir), tmp);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--param 'x0' is not continuable"), std::string::npos) << r.err;
+  r = st::run_statlin(words("continue double_integrator --param time_weight --from 1 --to -1 "
+                            "--set tf_free=true --out " +
+                            dir),
+                      tmp);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("time_weight"), std::string::npos) << r.err;
+  r = st::run_statlin({"continue", "--resume", tmp / "nothing"}, tmp);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_FALSE(fs::exists(fs::path(dir) / "path.csv"));
+}
+
+TEST(ContinueCommand, MonteCarloOnEveryStepOfALinearProblemMatchesTheSL) {
+  // SL is exact for a linear system: the Monte Carlo errors are sampling errors.
+  const st::TempDir tmp;
+  const std::string dir = tmp / "mc";
+  const auto r = st::run_statlin(
+      words("continue linear_oscillator --param sigma_scale --from 1 --to 4 --method direct "
+            "--nodes 21 --first-step 1.5 --mc-samples 400 --out " +
+            dir),
+      tmp);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const CsvTable t = read_csv(dir + "/path.csv", true);
+  int with_mc = 0;
+  for (const auto& row : t.rows) {
+    if (row[2] != 1.0) continue;
+    const double e_cov = row[t.header.size() - 1], indicator = row[t.header.size() - 3];
+    EXPECT_TRUE(std::isfinite(e_cov));
+    EXPECT_LT(e_cov, 0.3);
+    EXPECT_GE(indicator, 0.0);
+    with_mc += fs::exists(fs::path(dir) / ("step-" + std::to_string(int(row[0]))) / "mc.json");
+  }
+  EXPECT_GE(with_mc, 2);
+}
+
+}  // namespace
+}  // namespace statlin
