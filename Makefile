@@ -4,7 +4,7 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 STATLIN := $(BUILD)/bin/statlin
 
-.PHONY: all deps configure build test demo bench format clean
+.PHONY: all deps configure build test demo bench paper format clean
 
 all: build
 
@@ -22,6 +22,10 @@ test: build
 
 demo: build
 	./scripts/demo.sh $(STATLIN)
+
+# Every table and figure of the paper into paper/out/, and the README's Results.
+paper: build
+	/usr/bin/python3 paper/make_paper.py --readme
 
 bench: build
 	./scripts/run-benchmarks.sh $(BUILD)

@@ -202,4 +202,37 @@ StoredSolution read_solution(const std::string& path) {
   return s;
 }
 
+ControlLaw exported_law(const Ocp& solver_form, const StoredSolution& stored, int refinement) {
+  const Eigen::MatrixXd& z = stored.guess.z;
+  const Eigen::MatrixXd& u = stored.guess.u;
+  const std::vector<double>& s = stored.guess.s;
+  const auto N = static_cast<Eigen::Index>(s.size());
+  if (N < 2 || z.cols() != N || u.cols() != N || refinement < 2) return stored.law;
+  const Eigen::MatrixXd v = solver_form.import_controls(z, u);
+  if ((v - u).cwiseAbs().maxCoeff() <= 1e-14 * std::max(1.0, u.cwiseAbs().maxCoeff()))
+    return stored.law;
+  const bool constant = stored.law.interpolation == Interpolation::piecewise_constant;
+  const Eigen::Index M = (N - 1) * refinement + 1;
+  std::vector<double> knots(static_cast<std::size_t>(M));
+  Eigen::MatrixXd zf(z.rows(), M), vf(v.rows(), M);
+  for (Eigen::Index k = 0; k + 1 < N; ++k)
+    for (int j = 0; j < refinement; ++j) {
+      const double w = static_cast<double>(j) / refinement;
+      const Eigen::Index i = k * refinement + j;
+      knots[static_cast<std::size_t>(i)] = s[k] + w * (s[k + 1] - s[k]);
+      zf.col(i) = (1 - w) * z.col(k) + w * z.col(k + 1);
+      vf.col(i) = constant ? Eigen::VectorXd(v.col(k))
+                           : Eigen::VectorXd((1 - w) * v.col(k) + w * v.col(k + 1));
+    }
+  knots.back() = 1.0;
+  zf.col(M - 1) = z.col(N - 1);
+  vf.col(M - 1) = constant ? v.col(N - 2) : v.col(N - 1);
+  ControlLaw law;
+  law.interpolation = Interpolation::piecewise_linear;
+  law.knots = std::move(knots);
+  law.values = solver_form.export_controls(zf, vf);
+  law.validate();
+  return law;
+}
+
 }  // namespace statlin

@@ -42,4 +42,15 @@ struct StoredSolution {
 };
 StoredSolution read_solution(const std::string& path);
 
+// The law a Monte Carlo (or any integration of the exported, absolute form)
+// must apply to reproduce what the solver optimised. Where the solver's
+// control form differs from the exported one (the deviation form of the
+// feedback problems: commands at the mean), interpolating the exported values
+// between nodes is wrong: theta = a - Kd.m reaches ~200 rad, so linear
+// interpolation of theta is not the interpolation of a. The stored values are
+// imported to the solver's form at the nodes, interpolated there (with the
+// mean beside them) on a grid `refinement` times finer, and exported at each
+// fine point. Where the two forms agree, the stored law is returned as it is.
+ControlLaw exported_law(const Ocp& solver_form, const StoredSolution& stored, int refinement = 32);
+
 }  // namespace statlin

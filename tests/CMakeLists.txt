@@ -8,3 +8,9 @@ target_compile_definitions(statlin_tests PRIVATE STATLIN_BINARY="$<TARGET_FILE:s
   STATLIN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(statlin_tests statlin)
 gtest_discover_tests(statlin_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+# The reduced paper run (coarse grids, short Monte Carlo and paths) against
+# data/paper_reduced_reference.csv with the tolerances stated in the script.
+add_test(NAME PaperReducedMatchesTheReference
+  COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/paper/check_reduced.py --bin $<TARGET_FILE:statlin>)
+set_tests_properties(PaperReducedMatchesTheReference PROPERTIES TIMEOUT 900)

@@ -314,27 +314,10 @@ Action add_mc_command(CLI::App& app) {
   return [a] {
     const MonteCarloOptions options = monte_carlo_options(a->mc);
     if (options.samples == 0) throw InputError("--samples must be at least 2");
-    const StoredSolution stored = read_solution(a->solution);
-    ProblemInstance problem =
-        in_exported_form(load_problem_from_toml(stored.config_toml, a->solution));
-    const Ocp& ocp = *problem.ocp;
-    if (stored.law.nu() != ocp.nu()) throw InputError(a->solution + ": control dimension differs");
-    const MonteCarloResult mc = run_monte_carlo(ocp, stored.tf, stored.law, options);
-    IntegratorOptions iopt;
-    iopt.rtol = 1e-10;
-    iopt.atol = 1e-10;
-    CvodesIntegrator integrator(problem.ocp, iopt);
-    const Trajectory sl = integrator.integrate(ocp.initial_state(), stored.tf, stored.law,
-                                               uniform_grid(options.outputs));
-    const MomentErrors errors = compare_moments(ocp, mc, sl);
-    nlohmann::json j = mc_json(ocp, mc, errors, sl);
-    j["solution"] = a->solution;
-    ensure_directory(a->out);
-    const std::filesystem::path dir(a->out);
-    write_file_atomically((dir / "mc.json").string(), j.dump(2) + "\n");
-    write_file_atomically((dir / "mc_errors.csv").string(), mc_errors_csv(ocp, mc, errors));
-    if (options.paths > 0)
-      write_file_atomically((dir / "samples.csv").string(), samples_csv(ocp, mc));
+    const MonteCarloFiles f = write_monte_carlo_files(a->solution, options, a->out);
+    const Ocp& ocp = *f.problem.ocp;
+    const MonteCarloResult& mc = f.result;
+    const Trajectory& sl = f.sl;
     const Eigen::VectorXd sl_std =
         ocp.covariance(sl.z.col(sl.z.cols() - 1).data()).diagonal().cwiseMax(0.0).cwiseSqrt();
     std::cout << "state     SL std        MC std (95% CI)\n";

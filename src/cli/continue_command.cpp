@@ -116,29 +116,6 @@ int column(const CsvTable& t, const std::string& name, const std::string& file) 
   throw InputError(file + ": no column '" + name + "'");
 }
 
-// The Monte Carlo check of one step's solution (its exported control law on
-// the true SDE): mc.json and mc_errors.csv beside solution.json.
-nlohmann::json step_monte_carlo(const std::filesystem::path& dir,
-                                const MonteCarloOptions& options) {
-  const std::string path = (dir / "solution.json").string();
-  const StoredSolution stored = read_solution(path);
-  const ProblemInstance problem =
-      in_exported_form(load_problem_from_toml(stored.config_toml, path));
-  const Ocp& ocp = *problem.ocp;
-  const MonteCarloResult mc = run_monte_carlo(ocp, stored.tf, stored.law, options);
-  IntegratorOptions iopt;
-  iopt.rtol = iopt.atol = 1e-10;
-  CvodesIntegrator integrator(problem.ocp, iopt);
-  const Trajectory sl = integrator.integrate(ocp.initial_state(), stored.tf, stored.law,
-                                             uniform_grid(options.outputs));
-  const MomentErrors errors = compare_moments(ocp, mc, sl);
-  nlohmann::json j = mc_json(ocp, mc, errors, sl);
-  j["solution"] = path;
-  write_file_atomically((dir / "mc.json").string(), j.dump(2) + "\n");
-  write_file_atomically((dir / "mc_errors.csv").string(), mc_errors_csv(ocp, mc, errors));
-  return j;
-}
-
 }  // namespace
 
 Action add_continue_command(CLI::App& app) {
@@ -415,7 +392,8 @@ Action add_continue_command(CLI::App& app) {
           row[k + 9] = p.det_sign;
           row[k + 10] = j.at("error_indicator").get<double>();
           if (args.mc_samples > 0) {
-            const nlohmann::json m = step_monte_carlo(step_dir, mco);
+            const nlohmann::json m =
+                write_monte_carlo_files((step_dir / "solution.json").string(), mco, step_dir).json;
             row[k + 11] = m.at("max_rel_err_mean").get<double>();
             row[k + 12] = m.at("max_rel_err_cov").get<double>();
           }

@@ -1,5 +1,6 @@
 #include "cli/solution_files.hpp"
 
+#include "core/errors.hpp"
 #include "direct/solution_output.hpp"
 #include "io/atomic_file.hpp"
 #include "io/outputs.hpp"
@@ -49,6 +50,34 @@ nlohmann::json write_solution_files(const std::filesystem::path& dir,
   write_file_atomically((dir / "trajectory.csv").string(),
                         solution_trajectory_csv(*problem.ocp, solution));
   return j;
+}
+
+MonteCarloFiles write_monte_carlo_files(const std::string& solution_path,
+                                        const MonteCarloOptions& options,
+                                        const std::filesystem::path& dir) {
+  const StoredSolution stored = read_solution(solution_path);
+  const ProblemInstance solver_form = load_problem_from_toml(stored.config_toml, solution_path);
+  MonteCarloFiles f{in_exported_form(solver_form), {}, {}, {}};
+  const Ocp& ocp = *f.problem.ocp;
+  if (stored.law.nu() != ocp.nu()) throw InputError(solution_path + ": control dimension differs");
+  if (stored.guess.z.rows() != ocp.nz())
+    throw InputError(solution_path + ": state dimension differs");
+  const ControlLaw law = exported_law(*solver_form.ocp, stored);
+  f.result = run_monte_carlo(ocp, stored.tf, law, options);
+  IntegratorOptions iopt;
+  iopt.rtol = 1e-10;
+  iopt.atol = 1e-10;
+  CvodesIntegrator integrator(f.problem.ocp, iopt);
+  f.sl = integrator.integrate(ocp.initial_state(), stored.tf, law, uniform_grid(options.outputs));
+  const MomentErrors errors = compare_moments(ocp, f.result, f.sl);
+  f.json = mc_json(ocp, f.result, errors, f.sl);
+  f.json["solution"] = solution_path;
+  ensure_directory(dir.string());
+  write_file_atomically((dir / "mc.json").string(), f.json.dump(2) + "\n");
+  write_file_atomically((dir / "mc_errors.csv").string(), mc_errors_csv(ocp, f.result, errors));
+  if (options.paths > 0)
+    write_file_atomically((dir / "samples.csv").string(), samples_csv(ocp, f.result));
+  return f;
 }
 
 }  // namespace statlin::cli

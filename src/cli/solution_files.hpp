@@ -1,11 +1,13 @@
 #pragma once
-// What `solve` and `continue` write for one solution: DIR/solution.json and
-// DIR/trajectory.csv (DESIGN.md §4), each written atomically.
+// What `solve`, `mc` and `continue` write for one solution: DIR/solution.json,
+// DIR/trajectory.csv and the Monte Carlo files (DESIGN.md §4), each written atomically.
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "direct/collocation.hpp"
+#include "integrators/cvodes_integrator.hpp"
+#include "montecarlo/monte_carlo.hpp"
 #include "registry.hpp"
 #include "shooting/indirect_solver.hpp"
 
@@ -21,5 +23,19 @@ nlohmann::json indirect_block(std::shared_ptr<const Ocp> ocp, const IndirectSolu
 nlohmann::json write_solution_files(const std::filesystem::path& dir,
                                     const ProblemInstance& problem, const DirectSolution& solution,
                                     const nlohmann::json& indirect = nullptr);
+
+// The Monte Carlo check of a stored solution: its law (exported_law: the
+// solver's interpolation) on the true SDE, beside the SL re-integrated by
+// CVODES under the same law; writes mc.json, mc_errors.csv and, with
+// options.paths > 0, samples.csv into `dir`.
+struct MonteCarloFiles {
+  ProblemInstance problem;  // in the exported form
+  MonteCarloResult result;
+  Trajectory sl;
+  nlohmann::json json;
+};
+MonteCarloFiles write_monte_carlo_files(const std::string& solution_path,
+                                        const MonteCarloOptions& options,
+                                        const std::filesystem::path& dir);
 
 }  // namespace statlin::cli

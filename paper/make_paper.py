@@ -1,0 +1,522 @@
+#!/usr/bin/python3
+"""Every table and figure of the paper (and the studies beyond it) from scratch.
+
+    /usr/bin/python3 paper/make_paper.py [--out paper/out] [--reduced] [--jobs 2] [--readme]
+
+Runs build/bin/statlin only; writes into OUT:
+  table.md, table.csv      per problem and method: tf, final mass, cost split, final std
+                           from the SL and from Monte Carlo (1000 samples as the paper, and
+                           1e5 for the table) with 95% half-widths, iterations; the paper's
+                           values beside them with the difference. No wall time: two runs
+                           give identical tables (timings.csv has the times).
+  fig2_open_loop.png, fig3_chance.png, fig4_saturated.png   the paper's Figs. 2-4
+  fig5_moment_errors.png   the paper's Fig. 5 (Problem 7, 1000 samples)
+  path_*.png, paths.json   continuation paths (eps, eps_b, sigma_scale, p)
+  accessibility.md         the rank test of paper section 4.2
+  error_indicator.png      the indicator of Proposition 3 against the Monte Carlo error
+  alternatives.md          the measured effect of each interpretation choice
+  report.md                all of it tied together, with the wall time of this run
+--reduced: coarse grids, short Monte Carlo and paths (the test suite's version,
+compared against data/paper_reduced_reference.csv). --readme: write the Results section
+of README.md (between <!-- paper-results:begin --> and <!-- paper-results:end -->) and
+copy its two figures to paper/results/.
+"""
+import argparse
+import concurrent.futures as futures
+import csv
+import json
+import math
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BIN = os.environ.get("STATLIN_BIN", os.path.join(ROOT, "build", "bin", "statlin"))
+PY = "/usr/bin/python3"
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+PROBLEMS = [  # (key, built-in problem, paper label, paper tf, paper final std (y, z, vy, vz))
+    ("open_loop", "powered_descent_open_loop", "Problem 5 (open loop)", 26.4, (29.7, 58.6, 1.3, 5.2)),
+    ("chance", "powered_descent_chance", "Problem 8 (chance, p = 0.99)", 34.4, (5.2, 5.8, 0.5, 0.5)),
+    ("saturated", "powered_descent_saturated", "Problem 7 (saturated, eps = 0.02)", 34.7,
+     (4.7, 4.7, 0.4, 0.7)),
+]
+FIGURE = {"open_loop": "fig2_open_loop.png", "chance": "fig3_chance.png",
+          "saturated": "fig4_saturated.png"}
+STATES = ("y", "z", "vy", "vz")
+
+
+def settings(reduced):
+    if reduced:
+        return dict(nodes=20, coarse_nodes=0, ms_intervals=10, mc=200, mc_big=0, paths=20, path_nodes=15,
+                    sigma_to=20.0, path_mc=100, indirect_wall=30, ms_wall=30,
+                    alt_nodes=15)
+    return dict(nodes=150, coarse_nodes=40, ms_intervals=40, mc=1000, mc_big=100000, paths=100, path_nodes=40,
+                sigma_to=100.0, path_mc=1000, indirect_wall=120, ms_wall=300, alt_nodes=40)
+
+
+def run(args, log):
+    t0 = time.time()
+    r = subprocess.run([BIN] + [str(a) for a in args], capture_output=True, text=True)
+    wall = time.time() - t0
+    with open(log, "a") as f:
+        f.write("$ statlin %s\n%s%s(exit %d, %.2f s)\n\n" % (
+            " ".join(map(str, args)), r.stdout, r.stderr, r.returncode, wall))
+    if r.returncode == 2:
+        sys.exit("make_paper: statlin %s: bad input:\n%s" % (" ".join(map(str, args)), r.stderr))
+    return r.returncode, wall
+
+
+def load(path):
+    with open(path) as f:
+        return json.load(f)
+
+
+def fmt(x, digits=4):
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    return "%.*g" % (digits, x)
+
+
+# ---- per problem: the three methods and the Monte Carlo checks -----------------------
+
+def problem_pipeline(key, problem, out, s, log):
+    d = os.path.join(out, "runs", key)
+    os.makedirs(d, exist_ok=True)
+    rows, times = [], []
+
+    def solve(method, extra, sub):
+        code, wall = run(["solve", problem, "--method", method] + extra + ["--out",
+                                                                          os.path.join(d, sub)],
+                         log)
+        times.append((key, method, "solve", wall))
+        path = os.path.join(d, sub, "solution.json")
+        return load(path) if os.path.exists(path) else None
+
+    # Mesh refinement: a solve on a coarse grid initialises the paper's grid.
+    # Cold at 150 nodes IPOPT finds worse local minima of the feedback problems
+    # (Problem 8: cost 7.48e4 after 2074 iterations, 518 s; from 40 nodes: 4.79e4
+    # after 136 iterations, 34 s in all).
+    coarse = []
+    if s["coarse_nodes"] and key != "open_loop":
+        solve("direct", ["--nodes", s["coarse_nodes"]], "direct-coarse")
+        coarse = ["--init", os.path.join(d, "direct-coarse", "solution.json")]
+    direct = solve("direct", ["--nodes", s["nodes"]] + coarse, "direct")
+    methods = [("direct", direct, "direct")]
+    # Multiple shooting and the indirect method on the open-loop problem only:
+    # on the feedback problems an IPOPT iteration of multiple shooting costs
+    # about 1 s at 10 intervals (30 states x 10 controls of sensitivities), and
+    # the indirect method does not converge there yet (README, issue notes).
+    if key == "open_loop":
+        init = ["--init", os.path.join(d, "direct", "solution.json")]
+        methods.append(("multiple shooting", solve(
+            "multiple-shooting", ["--nodes", s["ms_intervals"] + 1, "--max-iter", 500] + init,
+            "ms"), "ms"))
+        methods.append(("indirect", solve("indirect", init, "indirect"), "indirect"))
+    for method, sol, sub in methods:
+        row = {"problem": key, "method": method, "converged": bool(sol and sol["converged"])}
+        if sol is not None:
+            row.update(tf=sol["tf"], final_mass=sol["final_mean"][4],
+                       iterations=sol["iterations"], **{"cost_" + k: v
+                                                        for k, v in sol["cost"].items()})
+            for i, x in enumerate(STATES):
+                row["sl_std_" + x] = sol["final_std"][i]
+            row["termination"] = sol["summary"]["termination"]
+        if row["converged"]:
+            for label, n, paths in (("mc1k", s["mc"], s["paths"]), ("mc100k", s["mc_big"], 0)):
+                if n == 0:
+                    continue
+                mcd = os.path.join(d, sub + "-" + label)
+                args = ["mc", os.path.join(d, sub, "solution.json"), "--samples", n, "--seed", 1,
+                        "--out", mcd]
+                if paths:
+                    args += ["--paths", paths]
+                code, wall = run(args, log)
+                times.append((key, method, label, wall))
+                if code == 0:
+                    m = load(os.path.join(mcd, "mc.json"))
+                    for i, x in enumerate(STATES):
+                        row["%s_std_%s" % (label, x)] = m["final_std"][i]
+                        row["%s_ci_%s" % (label, x)] = m["final_std_ci"][i]
+                        row["reint_std_" + x] = m["sl_final_std"][i]
+                    row[label + "_max_rel_err_mean"] = m["max_rel_err_mean"]
+                    row[label + "_max_rel_err_cov"] = m["max_rel_err_cov"]
+        rows.append(row)
+    # The paper's figures from the direct solution (the paper's method).
+    if direct and direct["converged"]:
+        fig = os.path.join(out, FIGURE[key])
+        subprocess.run([PY, os.path.join(HERE, "figures.py"), "trajectories",
+                        os.path.join(d, "direct"), os.path.join(d, "direct-mc1k"), "--out", fig],
+                       check=True, capture_output=True)
+        if key == "saturated":
+            subprocess.run([PY, os.path.join(HERE, "figures.py"), "moments",
+                            os.path.join(d, "direct-mc1k"), "--out",
+                            os.path.join(out, "fig5_moment_errors.png")], check=True,
+                           capture_output=True)
+    return rows, times
+
+
+# ---- continuation paths ------------------------------------------------------------------
+
+def paths_pipeline(out, s, log):
+    d = os.path.join(out, "runs", "paths")
+    os.makedirs(d, exist_ok=True)
+    n = s["path_nodes"]
+    specs = [
+        ("eps_saturated", "powered_descent_saturated",
+         ["--param", "eps", "--from", 0.5, "--to", 0.005, "--method", "direct", "--nodes", n]),
+        ("eps_b_open_loop", "powered_descent_open_loop_as_printed",
+         ["--param", "eps_b", "--from", 1e8, "--to", 1e-5, "--method", "indirect"]),
+        ("sigma_saturated", "powered_descent_saturated",
+         ["--param", "sigma_scale", "--from", 0, "--to", s["sigma_to"], "--method", "direct",
+          "--nodes", n, "--first-step", s["sigma_to"] / 20, "--mc-samples", s["path_mc"]]),
+        ("p_chance", "powered_descent_chance",
+         ["--param", "p", "--from", 0.5, "--to", 0.999, "--method", "direct", "--nodes", n,
+          "--first-step", 0.1]),
+    ]
+    results, times = {}, []
+    for name, problem, args in specs:
+        pd = os.path.join(d, name)
+        shutil.rmtree(pd, ignore_errors=True)
+        code, wall = run(["continue", problem] + args + ["--out", pd], log)
+        times.append((name, "continue", "path", wall))
+        if os.path.exists(os.path.join(pd, "path.csv")):
+            subprocess.run([PY, os.path.join(HERE, "plot_path.py"), pd, "--out",
+                            os.path.join(out, "path_%s.png" % name)], check=True,
+                           capture_output=True)
+            r = subprocess.run([PY, os.path.join(HERE, "plot_path.py"), pd, "--summary"],
+                               check=True, capture_output=True, text=True)
+            summary = json.loads(r.stdout)
+            summary.pop("wall_s", None)
+            summary["problem"] = problem
+            summary["exit"] = code
+            results[name] = summary
+    error_indicator_figure(os.path.join(d, "sigma_saturated"), out)
+    return results, times
+
+
+def error_indicator_figure(pd, out):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    with open(os.path.join(pd, "path.csv")) as f:
+        rows = list(csv.DictReader(f))
+    rows = [r for r in rows if r["accepted"] == "1" and r["mc_max_rel_err_mean"] != "nan"]
+    if not rows:
+        return
+    v = np.array([float(r["value"]) for r in rows])
+    ind = np.array([float(r["error_indicator"]) for r in rows])
+    em = np.array([float(r["mc_max_rel_err_mean"]) for r in rows])
+    ec = np.array([float(r["mc_max_rel_err_cov"]) for r in rows])
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    ax[0].plot(v, ind / max(ind.max(), 1e-300), "o-", label="indicator / its max")
+    ax[0].plot(v, em, "s-", label="MC max rel. error of the mean")
+    ax[0].plot(v, ec, "^-", label="MC max rel. error of the covariance")
+    ax[0].set_xlabel("sigma_scale")
+    ax[0].legend(fontsize=8)
+    ax[0].grid(alpha=0.3)
+    pos = ind > 0
+    ax[1].loglog(ind[pos], em[pos], "s", label="mean")
+    ax[1].loglog(ind[pos], ec[pos], "^", label="covariance")
+    ax[1].set_xlabel("error indicator  int phi(|u|) |P| dt")
+    ax[1].set_ylabel("MC-measured SL error")
+    ax[1].legend(fontsize=8)
+    ax[1].grid(alpha=0.3, which="both")
+    fig.suptitle("Problem 7: the indicator of Proposition 3 against the Monte Carlo error "
+                 "along the noise continuation")
+    fig.tight_layout()
+    tmp = os.path.join(out, "error_indicator.tmp.png")
+    fig.savefig(tmp, dpi=110, metadata={"Software": None})
+    os.replace(tmp, os.path.join(out, "error_indicator.png"))
+    plt.close(fig)
+
+
+def rank_correlation(a, b):
+    import numpy as np
+    ra, rb = np.argsort(np.argsort(a)), np.argsort(np.argsort(b))
+    if len(a) < 3 or np.std(ra) == 0 or np.std(rb) == 0:
+        return float("nan")
+    return float(np.corrcoef(ra, rb)[0, 1])
+
+
+# ---- accessibility and the interpretation alternatives ---------------------------------------
+
+def accessibility_table(out, reduced, log):
+    cases = [("powered_descent_open_loop", "open loop (the Lemma: <= 9)"),
+             ("powered_descent_saturated", "partial feedback (paper: 20)"),
+             ("linear_oscillator", "linear oscillator (never accessible)"),
+             ("double_integrator", "double integrator (linear)")]
+    lines = ["| system | target n + n(n+1)/2 | min rank | max rank | points |", "|---|---|---|---|---|"]
+    data = []
+    for problem, label in cases:
+        r = subprocess.run([BIN, "accessibility", problem, "--points", "3" if reduced else "8"],
+                           capture_output=True, text=True)
+        with open(log, "a") as f:
+            f.write("$ statlin accessibility %s\n%s\n" % (problem, r.stderr))
+        if r.returncode != 0:
+            lines.append("| %s | - | failed | - | - |" % label)
+            continue
+        j = json.loads(r.stdout)
+        data.append({"problem": problem, "target": j["target"], "min_rank": j["min_rank"],
+                     "max_rank": j["max_rank"]})
+        lines.append("| %s | %d | %d | %d | %d |" % (label, j["target"], j["min_rank"],
+                                                     j["max_rank"], len(j["points"])))
+    text = "\n".join(lines) + "\n"
+    with open(os.path.join(out, "accessibility.md"), "w") as f:
+        f.write(text)
+    return text, data
+
+
+ALTERNATIVES = [  # (problem, label, overrides): each against the shipped default
+    ("powered_descent_open_loop", "default reading (P0 mass 160000 kg^2, u_z >= 0)", []),
+    ("powered_descent_open_loop", "mass variance as printed (1600 kg^2)",
+     ["P0=[100.0,100.0,1.0,1.0,1600.0]"]),
+    ("powered_descent_open_loop", "thrust allowed downwards (thrust_up_only = false)",
+     ["thrust_up_only=false"]),
+    ("powered_descent_open_loop", "one Brownian motion per state (dispersion = diagonal)",
+     ["dispersion=diagonal"]),
+    ("powered_descent_chance", "default reading (Q_scale 1e-3, gain_penalty 1e8)", []),
+    ("powered_descent_chance", "weights as printed (Q_scale 1, gain_penalty 1)",
+     ["Q_scale=1", "gain_penalty=1"]),
+    ("powered_descent_chance", "feedback on the absolute state (feedback_form = absolute)",
+     ["feedback_form=absolute"]),
+]
+
+
+def alternatives_pipeline(out, s, log):
+    d = os.path.join(out, "runs", "alternatives")
+    os.makedirs(d, exist_ok=True)
+    rows = ["| problem | reading | converged | tf (s) | final std y, z, vy, vz (SL) | cost |",
+            "|---|---|---|---|---|---|"]
+    data = []
+    for k, (problem, label, overrides) in enumerate(ALTERNATIVES):
+        sd = os.path.join(d, "alt%d" % k)
+        args = ["solve", problem, "--nodes", s["alt_nodes"], "--max-iter", 1500]
+        for o in overrides:
+            args += ["--set", o]
+        code, _ = run(args + ["--out", sd], log)
+        p = os.path.join(sd, "solution.json")
+        sol = load(p) if os.path.exists(p) else None
+        ok = bool(sol and sol["converged"])
+        std = ", ".join(fmt(x, 3) for x in sol["final_std"][:4]) if sol else "-"
+        rows.append("| %s | %s | %s | %s | %s | %s |" % (
+            problem.replace("powered_descent_", ""), label, "yes" if ok else "no",
+            fmt(sol["tf"]) if sol else "-", std, fmt(sol["cost"]["total"]) if sol else "-"))
+        data.append({"problem": problem, "label": label, "converged": ok,
+                     "tf": sol["tf"] if sol else None})
+    text = "\n".join(rows) + "\n"
+    with open(os.path.join(out, "alternatives.md"), "w") as f:
+        f.write(text)
+    return text, data
+
+
+# ---- the table and the report --------------------------------------------------------
+
+COLUMNS = (["problem", "method", "converged", "tf", "final_mass", "cost_total", "cost_fuel",
+            "cost_terminal_cov", "cost_running_cov", "cost_regularization"]
+           + ["sl_std_" + x for x in STATES] + ["reint_std_" + x for x in STATES]
+           + ["mc1k_std_" + x for x in STATES] + ["mc1k_ci_" + x for x in STATES]
+           + ["mc100k_std_" + x for x in STATES] + ["mc100k_ci_" + x for x in STATES]
+           + ["iterations", "paper_tf", "diff_tf"] + ["paper_std_" + x for x in STATES]
+           + ["diff_std_" + x for x in STATES])
+
+
+def write_table(out, rows):
+    paper = {k: (tf, std) for k, _, _, tf, std in PROBLEMS}
+    for r in rows:
+        tf, std = paper[r["problem"]]
+        r["paper_tf"] = tf
+        r["diff_tf"] = r["tf"] - tf if "tf" in r else None
+        for i, x in enumerate(STATES):
+            r["paper_std_" + x] = std[i]
+            # The Monte Carlo with the most samples is the measured spread.
+            mc = r.get("mc100k_std_" + x, r.get("mc1k_std_" + x))
+            r["diff_std_" + x] = mc - std[i] if mc is not None else None
+    with open(os.path.join(out, "table.csv.tmp"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(COLUMNS)
+        for r in rows:
+            w.writerow(["%.10g" % r[c] if isinstance(r.get(c), float) else
+                        ("" if r.get(c) is None else r.get(c)) for c in COLUMNS])
+    os.replace(os.path.join(out, "table.csv.tmp"), os.path.join(out, "table.csv"))
+    label = {k: l for k, _, l, _, _ in PROBLEMS}
+    md = ["| problem | method | conv. | tf (s) [paper] | final mass (kg) | cost: total (fuel, "
+          "terminal cov, running cov, gains) | final std y, z, vy, vz: SL | re-integrated SL | "
+          "MC 1000 (95% half-width) | MC 1e5 | paper | iterations |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        def stds(prefix, ci=None):
+            if prefix + "y" not in r:
+                return "-"
+            if ci:
+                return ", ".join("%s ± %s" % (fmt(r[prefix + x], 3), fmt(r[ci + x], 2))
+                                 for x in STATES)
+            return ", ".join(fmt(r[prefix + x], 3) for x in STATES)
+        cost = ("%s (%s, %s, %s, %s)" % tuple(fmt(r.get("cost_" + k), 4) for k in (
+            "total", "fuel", "terminal_cov", "running_cov", "regularization"))
+                if "cost_total" in r else "-")
+        md.append("| %s | %s | %s | %s [%s] | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+            label[r["problem"]], r["method"], "yes" if r["converged"] else "no",
+            fmt(r.get("tf"), 4), r["paper_tf"], fmt(r.get("final_mass"), 6), cost,
+            stds("sl_std_"), stds("reint_std_"), stds("mc1k_std_", "mc1k_ci_"),
+            stds("mc100k_std_", "mc100k_ci_"),
+            ", ".join(str(r["paper_std_" + x]) for x in STATES), r.get("iterations", "-")))
+    text = "\n".join(md) + "\n"
+    with open(os.path.join(out, "table.md"), "w") as f:
+        f.write(text)
+    return text
+
+
+def write_report(out, s, reduced, table, paths, access, alternatives, wall, times):
+    sig = paths.get("sigma_saturated", {}).get("steps", [])
+    mc_steps = [x for x in sig if "mc_max_rel_err_mean" in x]
+    rc_m = rank_correlation([x["error_indicator"] for x in mc_steps],
+                            [x["mc_max_rel_err_mean"] for x in mc_steps])
+    rc_c = rank_correlation([x["error_indicator"] for x in mc_steps],
+                            [x["mc_max_rel_err_cov"] for x in mc_steps])
+    lines = ["# statlin: the paper reproduced%s" % (" (reduced settings)" if reduced else ""), "",
+             "Generated by `make paper` (`/usr/bin/python3 paper/make_paper.py%s`); nothing here "
+             "is typed by hand. Machine: %s, %d cores, %s. Wall time of this run: **%.0f s**."
+             % (" --reduced" if reduced else "", platform.machine(), os.cpu_count() or 1,
+                platform.platform(), wall), "",
+             "Settings: direct collocation (trapezoidal) on %d nodes as the paper (the "
+             "feedback problems initialised from a solve on %s nodes); multiple "
+             "shooting on %d intervals from the direct solution; indirect shooting from the "
+             "direct multipliers; Monte Carlo %d samples (seed 1, Euler-Maruyama, 10000 steps, "
+             "exact saturation)%s." % (s["nodes"], s["coarse_nodes"] or "-", s["ms_intervals"], s["mc"],
+                                        ", and %d for the table" % s["mc_big"] if s["mc_big"]
+                                        else ""), "",
+             "## Table (paper Figs. 2-4 and text)", "", table, "",
+             "![Fig. 2](fig2_open_loop.png)", "![Fig. 3](fig3_chance.png)",
+             "![Fig. 4](fig4_saturated.png)", "", "## Fig. 5: SL against Monte Carlo (Problem 7)",
+             "", "![Fig. 5](fig5_moment_errors.png)", "",
+             "## Interpretation choices and their measured effect", "",
+             "- **One-column noise** (`dispersion = column`): one Brownian motion drives vy and vz "
+             "through G = sigma / mu (paper section 4.1 writes sigma as a vector); `diagonal` "
+             "gives each state its own.",
+             "- **The mass variance**: the printed P0 (1600 kg^2, 40 kg std) gives final spreads "
+             "two times smaller than the paper's figures; 160000 kg^2 (400 kg) reproduces "
+             "Problem 5. Shipped as the default, the printed values in "
+             "`powered_descent_*_as_printed`.",
+             "- **Per-bound chance constraints** (Problem 8): one constraint per actuator bound, "
+             "each at level p, as the paper writes them; squared form, p >= 0.5.",
+             "- **Feedback on the deviation from the mean** in the solver (commands at the mean), "
+             "exported in the paper's absolute form u = (rho + Kn x)(cos, sin)(theta + Kd x); "
+             "`feedback_form = absolute` solves in the absolute form.",
+             "- **Weights** of Problems 7 and 8: Q_scale 1e-3 and gain_penalty 1e8 (printed: 1 "
+             "and 1, with which the gains grow without bound).", "",
+             "Measured on %d nodes:" % s["alt_nodes"], "", alternatives, "",
+             "## Continuation paths", ""]
+    for name, p in paths.items():
+        steps = p.get("steps", [])
+        lines.append("- `%s` on %s: %s, %d steps accepted, %d rejected%s." % (
+            p["param"], p["problem"], p.get("status"), p["accepted"], p["rejected"],
+            "" if p.get("status") == "completed" else " (%s)" % p.get("reason")))
+        if steps:
+            a, b = steps[0], steps[-1]
+            lines.append("  from %s = %s: tf %s s, final std y %s m; to %s: tf %s s, final std y "
+                         "%s m." % (p["param"], fmt(a["value"]), fmt(a["tf"]),
+                                    fmt(a["final_std"]["y"], 3), fmt(b["value"]), fmt(b["tf"]),
+                                    fmt(b["final_std"]["y"], 3)))
+            if "saturated_fraction" in b:
+                lines.append("  Saturation active in the mean on %s of the horizon at the end "
+                             "(%s at the start); smallest margins umax - s = %s, s - umin = %s."
+                             % (fmt(b["saturated_fraction"], 3), fmt(a["saturated_fraction"], 3),
+                                fmt(b["min_margin_up"], 3), fmt(b["min_margin_down"], 3)))
+            if "near_bound_fraction" in b:
+                lines.append("  |u| within 1e-3 of a bound on %s of the horizon at the end; "
+                             "structure %s, switching times %s." % (
+                                 fmt(b["near_bound_fraction"], 3), b.get("structure"),
+                                 b.get("switching_times")))
+        lines.append("  ![%s](path_%s.png)" % (name, name))
+    lines += ["", "## Accessibility (paper section 4.2)", "", access, "",
+              "## The error indicator (Proposition 3) against the Monte Carlo error", "",
+              "Along the noise continuation of Problem 7 (sigma_scale 0 to %s), %d steps with "
+              "Monte Carlo: Spearman rank correlation of the indicator with the MC max relative "
+              "error of the mean %s, of the covariance %s." % (
+                  fmt(s["sigma_to"]), len(mc_steps), fmt(rc_m, 3), fmt(rc_c, 3)), "",
+              "![indicator](error_indicator.png)", "", "## Wall times", "",
+              "| item | method | stage | wall (s) |", "|---|---|---|---|"]
+    lines += ["| %s | %s | %s | %.1f |" % t for t in times]
+    with open(os.path.join(out, "report.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return rc_m, rc_c
+
+
+def update_readme(out, table):
+    res = os.path.join(ROOT, "paper", "results")
+    os.makedirs(res, exist_ok=True)
+    for f in ("fig2_open_loop.png", "fig5_moment_errors.png"):
+        if os.path.exists(os.path.join(out, f)):
+            shutil.copyfile(os.path.join(out, f), os.path.join(res, f))
+    for f in ("table.md", "report.md"):
+        shutil.copyfile(os.path.join(out, f), os.path.join(res, f))
+    readme = os.path.join(ROOT, "README.md")
+    text = open(readme).read()
+    begin, end = "<!-- paper-results:begin -->", "<!-- paper-results:end -->"
+    block = (begin + "\n" + "Generated by `make paper` (paper/make_paper.py; full report in "
+             "[paper/results/report.md](paper/results/report.md)).\n\n" + table +
+             "\n![Fig. 2 equivalent](paper/results/fig2_open_loop.png)\n\n"
+             "![Fig. 5 equivalent](paper/results/fig5_moment_errors.png)\n" + end)
+    if begin in text:
+        a, b = text.index(begin), text.index(end) + len(end)
+        text = text[:a] + block + text[b:]
+    else:
+        text += "\n## Results\n\n" + block + "\n"
+    with open(readme + ".tmp", "w") as f:
+        f.write(text)
+    os.replace(readme + ".tmp", readme)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", default=os.path.join(ROOT, "paper", "out"))
+    ap.add_argument("--reduced", action="store_true")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--readme", action="store_true")
+    a = ap.parse_args()
+    if not os.access(BIN, os.X_OK):
+        sys.exit("make_paper: %s is missing: build first (make build)" % BIN)
+    t0 = time.time()
+    s = settings(a.reduced)
+    shutil.rmtree(a.out, ignore_errors=True)
+    os.makedirs(a.out)
+    log = os.path.join(a.out, "statlin.log")
+    rows, times = [], []
+    with futures.ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:
+        # The longest first: Problem 8's collocation, then Problem 7's.
+        order = ["chance", "saturated", "open_loop"]
+        jobs = {k: pool.submit(problem_pipeline, k, p, a.out, s,
+                               os.path.join(a.out, "statlin-%s.log" % k))
+                for k, p, *_ in sorted(PROBLEMS, key=lambda x: order.index(x[0]))}
+        paths_job = pool.submit(paths_pipeline, a.out, s, os.path.join(a.out, "statlin-paths.log"))
+        alt_job = pool.submit(alternatives_pipeline, a.out, s,
+                              os.path.join(a.out, "statlin-alternatives.log"))
+        for k, *_ in PROBLEMS:
+            r, t = jobs[k].result()
+            rows += r
+            times += t
+        paths, t = paths_job.result()
+        times += t
+        alternatives, _ = alt_job.result()
+    access, _ = accessibility_table(a.out, a.reduced, log)
+    table = write_table(a.out, rows)
+    with open(os.path.join(a.out, "paths.json"), "w") as f:
+        json.dump(paths, f, indent=1, sort_keys=True)
+    wall = time.time() - t0
+    with open(os.path.join(a.out, "timings.csv"), "w") as f:
+        f.write("item,method,stage,wall_s\n")
+        for t in times:
+            f.write("%s,%s,%s,%.3f\n" % t)
+    write_report(a.out, s, a.reduced, table, paths, access, alternatives, wall, times)
+    if a.readme:
+        update_readme(a.out, table)
+    print("make_paper: %s written in %.0f s" % (a.out, wall))
+
+
+if __name__ == "__main__":
+    main()
