@@ -173,6 +173,9 @@ def paths_pipeline(out, s, log):
         ("sigma_saturated", "powered_descent_saturated",
          ["--param", "sigma_scale", "--from", 0, "--to", s["sigma_to"], "--method", "direct",
           "--nodes", n, "--first-step", s["sigma_to"] / 20, "--mc-samples", s["path_mc"]]),
+        ("P0_open_loop", "powered_descent_open_loop",
+         ["--param", "P0_scale", "--from", 1, "--to", 25, "--method", "direct", "--nodes", n,
+          "--mc-samples", s["path_mc"] * 10]),
         ("p_chance", "powered_descent_chance",
          ["--param", "p", "--from", 0.5, "--to", 0.999, "--method", "direct", "--nodes", n,
           "--first-step", 0.1]),
@@ -194,40 +197,45 @@ def paths_pipeline(out, s, log):
             summary["problem"] = problem
             summary["exit"] = code
             results[name] = summary
-    error_indicator_figure(os.path.join(d, "sigma_saturated"), out)
+    error_indicator_figure([("Problem 7, sigma_scale", os.path.join(d, "sigma_saturated")),
+                            ("Problem 5, P0_scale", os.path.join(d, "P0_open_loop"))], out)
     return results, times
 
 
-def error_indicator_figure(pd, out):
+def indicator_rows(pd):
+    """(value, indicator, MC error of the mean, of the covariance) of a path's MC steps."""
+    if not os.path.exists(os.path.join(pd, "path.csv")):
+        return []
+    with open(os.path.join(pd, "path.csv")) as f:
+        rows = [r for r in csv.DictReader(f)
+                if r["accepted"] == "1" and r["mc_max_rel_err_mean"] != "nan"]
+    return [tuple(float(r[k]) for k in ("value", "error_indicator", "mc_max_rel_err_mean",
+                                        "mc_max_rel_err_cov")) for r in rows]
+
+
+def error_indicator_figure(studies, out):
+    """The indicator of Proposition 3 against the MC-measured SL error, per study."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
-    with open(os.path.join(pd, "path.csv")) as f:
-        rows = list(csv.DictReader(f))
-    rows = [r for r in rows if r["accepted"] == "1" and r["mc_max_rel_err_mean"] != "nan"]
-    if not rows:
-        return
-    v = np.array([float(r["value"]) for r in rows])
-    ind = np.array([float(r["error_indicator"]) for r in rows])
-    em = np.array([float(r["mc_max_rel_err_mean"]) for r in rows])
-    ec = np.array([float(r["mc_max_rel_err_cov"]) for r in rows])
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
-    ax[0].plot(v, ind / max(ind.max(), 1e-300), "o-", label="indicator / its max")
-    ax[0].plot(v, em, "s-", label="MC max rel. error of the mean")
-    ax[0].plot(v, ec, "^-", label="MC max rel. error of the covariance")
-    ax[0].set_xlabel("sigma_scale")
-    ax[0].legend(fontsize=8)
-    ax[0].grid(alpha=0.3)
-    pos = ind > 0
-    ax[1].loglog(ind[pos], em[pos], "s", label="mean")
-    ax[1].loglog(ind[pos], ec[pos], "^", label="covariance")
-    ax[1].set_xlabel("error indicator  int phi(|u|) |P| dt")
-    ax[1].set_ylabel("MC-measured SL error")
-    ax[1].legend(fontsize=8)
-    ax[1].grid(alpha=0.3, which="both")
-    fig.suptitle("Problem 7: the indicator of Proposition 3 against the Monte Carlo error "
-                 "along the noise continuation")
+    fig, ax = plt.subplots(1, len(studies), figsize=(5.6 * len(studies), 4.4), squeeze=False)
+    for a, (label, pd) in zip(ax[0], studies):
+        rows = indicator_rows(pd)
+        if not rows:
+            a.set_title(label + ": no data")
+            continue
+        ind = [r[1] for r in rows]
+        a.loglog(ind, [r[2] for r in rows], "s-", label="MC max rel. error of the mean")
+        a.loglog(ind, [r[3] for r in rows], "^-", label="MC max rel. error of the covariance")
+        for r in rows:
+            a.annotate("%g" % float("%.3g" % r[0]), (r[1], r[2]), fontsize=7,
+                       textcoords="offset points", xytext=(3, 3))
+        a.set_xlabel("error indicator  int phi(|u|) |P| dt")
+        a.set_ylabel("Monte Carlo-measured SL error")
+        a.set_title(label + " (labels: parameter value)", fontsize=10)
+        a.legend(fontsize=8)
+        a.grid(alpha=0.3, which="both")
+    fig.suptitle("The error indicator of Proposition 3 against the Monte Carlo error of the SL")
     fig.tight_layout()
     tmp = os.path.join(out, "error_indicator.tmp.png")
     fig.savefig(tmp, dpi=110, metadata={"Software": None})
@@ -372,12 +380,31 @@ def write_table(out, rows):
 
 
 def write_report(out, s, reduced, table, paths, access, alternatives, wall, times):
-    sig = paths.get("sigma_saturated", {}).get("steps", [])
-    mc_steps = [x for x in sig if "mc_max_rel_err_mean" in x]
-    rc_m = rank_correlation([x["error_indicator"] for x in mc_steps],
-                            [x["mc_max_rel_err_mean"] for x in mc_steps])
-    rc_c = rank_correlation([x["error_indicator"] for x in mc_steps],
-                            [x["mc_max_rel_err_cov"] for x in mc_steps])
+    def correlations(name):
+        steps = [x for x in paths.get(name, {}).get("steps", []) if "mc_max_rel_err_mean" in x]
+        ind = [x["error_indicator"] for x in steps]
+        return (steps, rank_correlation(ind, [x["mc_max_rel_err_mean"] for x in steps]),
+                rank_correlation(ind, [x["mc_max_rel_err_cov"] for x in steps]))
+    indicator_text = []
+    for name, label in (("sigma_saturated", "noise continuation of Problem 7 (sigma_scale 0 to %s)"
+                         % fmt(s["sigma_to"])),
+                        ("P0_open_loop", "initial-covariance continuation of Problem 5 "
+                         "(P0_scale 1 to 25, mass std 400 to 2000 kg)")):
+        steps, rc_m, rc_c = correlations(name)
+        if not steps:
+            continue
+        a, b = steps[0], steps[-1]
+        indicator_text.append(
+            "- Along the %s, %d steps with Monte Carlo: the indicator goes from %s to %s (x%s), "
+            "the MC max relative error of the mean from %s to %s, of the covariance from %s to "
+            "%s; Spearman rank correlation of the indicator with the mean error %s, with the "
+            "covariance error %s." % (label, len(steps), fmt(a["error_indicator"], 3),
+                                     fmt(b["error_indicator"], 3),
+                                     fmt(b["error_indicator"] / a["error_indicator"], 3),
+                                     fmt(a["mc_max_rel_err_mean"], 3),
+                                     fmt(b["mc_max_rel_err_mean"], 3),
+                                     fmt(a["mc_max_rel_err_cov"], 3),
+                                     fmt(b["mc_max_rel_err_cov"], 3), fmt(rc_m, 3), fmt(rc_c, 3)))
     lines = ["# statlin: the paper reproduced%s" % (" (reduced settings)" if reduced else ""), "",
              "Generated by `make paper` (`/usr/bin/python3 paper/make_paper.py%s`); nothing here "
              "is typed by hand. Machine: %s, %d cores, %s. Wall time of this run: **%.0f s**."
@@ -434,23 +461,20 @@ def write_report(out, s, reduced, table, paths, access, alternatives, wall, time
                                  b.get("switching_times")))
         lines.append("  ![%s](path_%s.png)" % (name, name))
     lines += ["", "## Accessibility (paper section 4.2)", "", access, "",
-              "## The error indicator (Proposition 3) against the Monte Carlo error", "",
-              "Along the noise continuation of Problem 7 (sigma_scale 0 to %s), %d steps with "
-              "Monte Carlo: Spearman rank correlation of the indicator with the MC max relative "
-              "error of the mean %s, of the covariance %s." % (
-                  fmt(s["sigma_to"]), len(mc_steps), fmt(rc_m, 3), fmt(rc_c, 3)), "",
+              "## The error indicator (Proposition 3) against the Monte Carlo error", ""] + \
+        indicator_text + ["",
               "![indicator](error_indicator.png)", "", "## Wall times", "",
               "| item | method | stage | wall (s) |", "|---|---|---|---|"]
     lines += ["| %s | %s | %s | %.1f |" % t for t in times]
     with open(os.path.join(out, "report.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
-    return rc_m, rc_c
+    return indicator_text
 
 
-def update_readme(out, table):
+def update_readme(out, table, indicator_text):
     res = os.path.join(ROOT, "paper", "results")
     os.makedirs(res, exist_ok=True)
-    for f in ("fig2_open_loop.png", "fig5_moment_errors.png"):
+    for f in ("fig2_open_loop.png", "fig5_moment_errors.png", "error_indicator.png"):
         if os.path.exists(os.path.join(out, f)):
             shutil.copyfile(os.path.join(out, f), os.path.join(res, f))
     for f in ("table.md", "report.md"):
@@ -461,7 +485,10 @@ def update_readme(out, table):
     block = (begin + "\n" + "Generated by `make paper` (paper/make_paper.py; full report in "
              "[paper/results/report.md](paper/results/report.md)).\n\n" + table +
              "\n![Fig. 2 equivalent](paper/results/fig2_open_loop.png)\n\n"
-             "![Fig. 5 equivalent](paper/results/fig5_moment_errors.png)\n" + end)
+             "![Fig. 5 equivalent](paper/results/fig5_moment_errors.png)\n\n"
+             "**The error indicator of Proposition 3** (`error_indicator` in every solution.json, "
+             "paper/results/error_indicator.png) against the Monte Carlo error of the SL:\n\n" +
+             "\n".join(indicator_text) + "\n" + end)
     if begin in text:
         a, b = text.index(begin), text.index(end) + len(end)
         text = text[:a] + block + text[b:]
@@ -512,9 +539,10 @@ def main():
         f.write("item,method,stage,wall_s\n")
         for t in times:
             f.write("%s,%s,%s,%.3f\n" % t)
-    write_report(a.out, s, a.reduced, table, paths, access, alternatives, wall, times)
+    indicator_text = write_report(a.out, s, a.reduced, table, paths, access, alternatives, wall,
+                                  times)
     if a.readme:
-        update_readme(a.out, table)
+        update_readme(a.out, table, indicator_text)
     print("make_paper: %s written in %.0f s" % (a.out, wall))
 
 

@@ -33,7 +33,10 @@ Parameters read_parameters(const Config& config, ProblemData& data) {
   const double mu0 = positive_from_config(config, "mu0");
   data.m0.resize(nx);
   data.m0 << r0(0), r0(1), v0(0), v0(1), mu0;
-  data.P0 = covariance_from_config(config, "P0", nx);
+  // P0_scale (continuable) scales the whole initial covariance: with it the
+  // SL approximation error, driven by the mass variance, can be swept.
+  data.P0 = covariance_from_config(config, "P0", nx) *
+            (config.has("P0_scale") ? positive_from_config(config, "P0_scale") : 1.0);
   const double q_scale = positive_from_config(config, "Q_scale", true);
   data.Q = diagonal_weight_from_config(config, "Q", nx, q_scale);
   data.Qf = diagonal_weight_from_config(config, "Qf", nx, q_scale);

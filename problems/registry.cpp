@@ -32,7 +32,7 @@ std::function<AccessibilityProblem(const Config&)> accessibility_maker() {
 }  // namespace
 
 std::vector<ProblemEntry> problem_registry() {
-  const std::vector<std::string> descent_common = {"sigma_scale", "Q_scale"};
+  const std::vector<std::string> descent_common = {"sigma_scale", "Q_scale", "P0_scale"};
   auto with = [&](std::vector<std::string> extra) {
     extra.insert(extra.end(), descent_common.begin(), descent_common.end());
     return extra;

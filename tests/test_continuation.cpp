@@ -204,6 +204,131 @@ TEST(Continuation, BadOptionsAreInputErrors) {
   EXPECT_THROW(continue_solution(at, p, o), InputError);
 }
 
+// ---- the paper problems' paths at coarse settings -------------------------------
+
+OcpAt problem_at(const std::string& problem, const std::string& key) {
+  return [problem, key](double v) {
+    char a[96];
+    std::snprintf(a, sizeof a, "%s=%.17g", key.c_str(), v);
+    return load_problem(problem, {a}).ocp;
+  };
+}
+
+// The path's last point is a solution of the problem at `to` (not of a
+// neighbour): a solve started there stops at once at the same cost.
+void expect_end_is_a_solution(const OcpAt& at, const PathPoint& end, const DirectOptions& d) {
+  InitialGuess g;
+  g.s = end.solution.s;
+  g.z = end.solution.z;
+  g.u = end.solution.u;
+  g.tf = end.solution.tf;
+  DirectOptions o = d;
+  o.warm_start = end.solution.nlp;
+  const DirectSolution again = solve_collocation(at(end.value), o, &g);
+  ASSERT_TRUE(again.summary.converged);
+  EXPECT_LE(again.summary.iterations, 5);
+  EXPECT_NEAR(again.cost.total, end.solution.cost.total, 1e-7 * std::abs(end.solution.cost.total));
+}
+
+struct DirectPath {
+  ContinuationResult result;
+  std::vector<PathPoint> points;
+};
+DirectPath direct_path(const OcpAt& at, double from, double to, int nodes, double first_step,
+                       bool geometric) {
+  ContinuationOptions o;
+  o.method = ContinuationMethod::direct;
+  o.direct.nodes = nodes;
+  o.from = from;
+  o.to = to;
+  o.geometric = geometric;
+  o.first_step = first_step;
+  DirectPath p;
+  const PathPoint start = direct_start(at, from, nullptr, o.direct);
+  p.result = continue_solution(at, start, o, [&](const PathStep& s) {
+    if (s.point != nullptr) p.points.push_back(*s.point);
+  });
+  return p;
+}
+
+TEST(ContinuationPaths, Problem7SaturationSmoothingDownTo0005) {
+  const OcpAt at = problem_at("powered_descent_saturated", "eps");
+  const DirectPath p = direct_path(at, 0.5, 0.005, 12, 0.0, true);
+  ASSERT_TRUE(p.result.completed) << p.result.reason;
+  ASSERT_GE(p.points.size(), 3u);
+  EXPECT_EQ(p.points.back().value, 0.005);
+  DirectOptions d;
+  d.nodes = 12;
+  expect_end_is_a_solution(at, p.points.back(), d);
+}
+
+TEST(ContinuationPaths, Problem8ChanceLevelUpTo0999KeepsTheConstraints) {
+  const OcpAt at = problem_at("powered_descent_chance", "p");
+  const DirectPath p = direct_path(at, 0.5, 0.999, 12, 0.1, false);
+  ASSERT_TRUE(p.result.completed) << p.result.reason;
+  const PathPoint& end = p.points.back();
+  EXPECT_EQ(end.value, 0.999);
+  // The chance constraints of the level reached hold at every node.
+  ASSERT_GT(end.solution.path_constraints.size(), 0);
+  EXPECT_GE(end.solution.path_constraints.minCoeff(), -1e-7);
+  DirectOptions d;
+  d.nodes = 12;
+  expect_end_is_a_solution(at, end, d);
+}
+
+TEST(ContinuationPaths, Problem7NoiseFrom0To100TimesThePaper) {
+  const OcpAt at = problem_at("powered_descent_saturated", "sigma_scale");
+  const DirectPath p = direct_path(at, 0.0, 100.0, 12, 10.0, false);
+  ASSERT_TRUE(p.result.completed) << p.result.reason;
+  const PathPoint &a = p.points.front(), &b = p.points.back();
+  EXPECT_EQ(b.value, 100.0);
+  // More noise, more dispersion: the covariance part of the cost grows.
+  EXPECT_GT(b.solution.cost.running_cov + b.solution.cost.terminal_cov,
+            a.solution.cost.running_cov + a.solution.cost.terminal_cov);
+  DirectOptions d;
+  d.nodes = 12;
+  expect_end_is_a_solution(at, b, d);
+}
+
+TEST(ContinuationPaths, Problem5BarrierWeightDownTo1e5RecoversTheBoundaryThrust) {
+  // Indirect, on the printed data: at the end |u| is within 1e-3 of a bound on
+  // the whole horizon (>= 95% is the bang-bang criterion), and tf agrees with
+  // the collocation's (the optimum is Max throughout here).
+  const OcpAt at = problem_at("powered_descent_open_loop_as_printed", "eps_b");
+  DirectOptions d;
+  d.nodes = 41;
+  const DirectSolution direct = solve_collocation(at(1e6), d);
+  ASSERT_TRUE(direct.summary.converged);
+  ContinuationOptions o;
+  o.from = 1e6;
+  o.to = 1e-5;
+  o.geometric = true;
+  o.predictor = Predictor::tangent;
+  std::optional<PathPoint> end;
+  const auto r = continue_solution(at, indirect_start(at, 1e6, guess_from_direct(direct), {}), o,
+                                   [&](const PathStep& s) {
+                                     if (s.point != nullptr) end = *s.point;
+                                   });
+  ASSERT_TRUE(r.completed) << r.reason;
+  ASSERT_TRUE(end && end->indirect);
+  EXPECT_LE(end->indirect->summary.scaled_residual, 1e-10);
+  const Ocp& ocp = *end->ocp;
+  const auto& e = end->indirect->extremal;
+  const double umin = ocp.data().control_maximisation.norm_min,
+               umax = ocp.data().control_maximisation.norm_max;
+  int near = 0;
+  for (Eigen::Index k = 0; k < e.u.cols(); ++k) {
+    const double n = e.u.col(k).norm();
+    near += std::min(std::abs(n - umax), std::abs(n - umin)) <= 1e-3 * umax;
+  }
+  EXPECT_GE(near, 0.95 * e.u.cols());
+  DirectOptions fine;
+  fine.nodes = 150;
+  const DirectSolution reference = solve_collocation(at(1e-5), fine);
+  ASSERT_TRUE(reference.summary.converged);
+  EXPECT_NEAR(end->solution.tf, reference.tf, 2e-3 * reference.tf);
+}
+
 // ---- the command ------------------------------------------------------------
 
 namespace fs = std::filesystem;
@@ -237,10 +362,11 @@ TEST(ContinueCommand, WritesThePathAndResumesAnInterruptedOne) {
                                           "tf",         "cost",     "std_x",     "std_v",
                                           "iterations", "residual", "step_size", "wall_s"};
   for (std::size_t i = 0; i < contract.size(); ++i) EXPECT_EQ(part.header[i], contract[i]);
-  for (const auto& row : part.rows)
-    if (row[2] == 1.0)
-      EXPECT_TRUE(fs::exists(fs::path(dir) / ("step-" + std::to_string(static_cast<int>(row[0]))) /
-                             "solution.json"));
+  for (const auto& row : part.rows) {
+    if (row[2] != 1.0) continue;
+    EXPECT_TRUE(fs::exists(fs::path(dir) / ("step-" + std::to_string(static_cast<int>(row[0]))) /
+                           "solution.json"));
+  }
   r = st::run_statlin({"continue", "--resume", dir}, tmp);
   ASSERT_EQ(r.code, 0) << r.err;
   const CsvTable full = read_csv(dir + "/path.csv", true);

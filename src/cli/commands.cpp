@@ -246,12 +246,7 @@ Action add_solve_command(CLI::App& app) {
       IndirectGuess ig;
       std::string origin;
       if (stored_init && stored_init->costate0.size() == problem.ocp->nz()) {
-        ig.costate0 = stored_init->costate0;
-        ig.tf = stored_init->tf;
-        ig.s = stored_init->guess.s;
-        ig.z = stored_init->guess.z;
-        ig.u = guess->u;
-        ig.costate = stored_init->costate;
+        ig = indirect_guess(*stored_init, guess->u, a->init, a->arcs);
         origin = a->init;
       } else {
         if (stored_init)

@@ -282,23 +282,9 @@ Action add_continue_command(CLI::App& app) {
         DirectOptions d = o.direct;
         return direct_start(ocp_at, theta, &guess, d);
       }
-      IndirectGuess ig;
       if (stored.costate0.size() != ocp->nz())
         throw InputError(file + ": no costate0 to start the indirect method from");
-      ig.costate0 = stored.costate0;
-      ig.tf = stored.tf;
-      ig.s = guess.s;
-      ig.z = guess.z;
-      ig.u = guess.u;
-      ig.costate = stored.costate;
-      std::ifstream in(file);
-      const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-      if (j.is_object() && j.contains("indirect") && j["indirect"].contains("unknown_values") &&
-          j["indirect"].value("arcs", 0) == args.arcs) {
-        const auto v = j["indirect"]["unknown_values"].get<std::vector<double>>();
-        ig.unknowns =
-            Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
-      }
+      const IndirectGuess ig = indirect_guess(stored, guess.u, file, args.arcs);
       return indirect_start(ocp_at, theta, ig, o.indirect);
     };
 
@@ -360,6 +346,7 @@ Action add_continue_command(CLI::App& app) {
     const auto t0 = std::chrono::steady_clock::now();
     const StepCallback on_step = [&](const PathStep& s) {
       if (!old_path || s.message != "start") {
+        std::string mc_failure;
         std::vector<double> row(header.size(), std::nan(""));
         row[0] = s.step;
         row[1] = s.value;
@@ -392,10 +379,17 @@ Action add_continue_command(CLI::App& app) {
           row[k + 9] = p.det_sign;
           row[k + 10] = j.at("error_indicator").get<double>();
           if (args.mc_samples > 0) {
-            const nlohmann::json m =
-                write_monte_carlo_files((step_dir / "solution.json").string(), mco, step_dir).json;
-            row[k + 11] = m.at("max_rel_err_mean").get<double>();
-            row[k + 12] = m.at("max_rel_err_cov").get<double>();
+            // A failed check is recorded (nan, and the reason in path.log), not
+            // a reason to stop the path.
+            try {
+              const nlohmann::json m =
+                  write_monte_carlo_files((step_dir / "solution.json").string(), mco, step_dir)
+                      .json;
+              row[k + 11] = m.at("max_rel_err_mean").get<double>();
+              row[k + 12] = m.at("max_rel_err_cov").get<double>();
+            } catch (const SolverError& e) {
+              mc_failure = std::string("Monte Carlo check failed: ") + e.what();
+            }
           }
         }
         rows.push_back(row);
@@ -404,7 +398,8 @@ Action add_continue_command(CLI::App& app) {
         line << "step " << s.step << " " << args.param << " = " << s.value << ": "
              << (s.accepted ? "accepted" : "rejected") << ", " << s.iterations
              << " iterations, residual " << s.residual
-             << (s.message.empty() ? "" : " (" + s.message + ")") << "\n";
+             << (s.message.empty() ? "" : " (" + s.message + ")")
+             << (mc_failure.empty() ? "" : "; " + mc_failure) << "\n";
         log += line.str();
         write_file_atomically((dir / "path.log").string(), log);
       }

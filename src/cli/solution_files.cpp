@@ -1,5 +1,7 @@
 #include "cli/solution_files.hpp"
 
+#include <fstream>
+
 #include "core/errors.hpp"
 #include "direct/solution_output.hpp"
 #include "io/atomic_file.hpp"
@@ -36,6 +38,25 @@ nlohmann::json indirect_block(std::shared_ptr<const Ocp> ocp, const IndirectSolu
           {"worst_equation", is.summary.worst_equation_name},
           {"report", is.summary.report()},
           {"maximum_condition", maximum}};
+}
+
+IndirectGuess indirect_guess(const StoredSolution& stored, const Eigen::MatrixXd& u,
+                             const std::string& path, int arcs) {
+  IndirectGuess g;
+  g.costate0 = stored.costate0;
+  g.tf = stored.tf;
+  g.s = stored.guess.s;
+  g.z = stored.guess.z;
+  g.u = u;
+  g.costate = stored.costate;
+  std::ifstream in(path);
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_object() && j.contains("indirect") && j["indirect"].contains("unknown_values") &&
+      j["indirect"].value("arcs", 0) == arcs) {
+    const auto v = j["indirect"]["unknown_values"].get<std::vector<double>>();
+    g.unknowns = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+  }
+  return g;
 }
 
 nlohmann::json write_solution_files(const std::filesystem::path& dir,

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "direct/collocation.hpp"
+#include "direct/solution_output.hpp"
 #include "integrators/cvodes_integrator.hpp"
 #include "montecarlo/monte_carlo.hpp"
 #include "registry.hpp"
@@ -18,6 +19,12 @@ namespace statlin::cli {
 // on the extremal.
 nlohmann::json indirect_block(std::shared_ptr<const Ocp> ocp, const IndirectSolution& solution,
                               const std::string& initialisation, int arcs);
+
+// Where the indirect method starts from a stored solution (u: its controls in
+// the solver's form): costate0, tf and the trajectory, and the shooting
+// unknowns themselves when the file is an indirect solution with `arcs` arcs.
+IndirectGuess indirect_guess(const StoredSolution& stored, const Eigen::MatrixXd& u,
+                             const std::string& path, int arcs);
 
 // Writes both files into `dir` (created if needed) and returns solution.json's content.
 nlohmann::json write_solution_files(const std::filesystem::path& dir,

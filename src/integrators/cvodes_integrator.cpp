@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <sstream>
 
 #include "core/errors.hpp"
@@ -233,6 +234,13 @@ Trajectory CvodesIntegrator::integrate(const Eigen::VectorXd& z0, double tf, con
   };
   auto advance = [&](double target) {
     if (target <= s_now) return;
+    // An output time within rounding of a knot just restarted at (a fine
+    // control grid meets a uniform output grid): CVODES refuses a step that
+    // short (CV_TOO_CLOSE), and the state cannot move over it anyway.
+    if (target - s_now <= 64 * std::numeric_limits<double>::epsilon() * std::max(1.0, target)) {
+      s_now = target;
+      return;
+    }
     realtype reached = s_now;
     const int flag = CVode(mem, target, y.get(), &reached, CV_NORMAL);
     if (flag < 0) {
