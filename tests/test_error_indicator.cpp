@@ -1,0 +1,65 @@
+// The error indicator of Proposition 3: phi from the true drift's Jacobian
+// over the 3-sigma box, against closed forms.
+#include <gtest/gtest.h>
+
+#include "direct/collocation.hpp"
+#include "direct/solution_output.hpp"
+#include "registry.hpp"
+
+namespace statlin {
+namespace {
+
+DirectSolution coarse_solution(const std::shared_ptr<const Ocp>& ocp) {
+  DirectOptions d;
+  d.nodes = 21;
+  const DirectSolution sol = solve_collocation(ocp, d);
+  EXPECT_TRUE(sol.summary.converged);
+  return sol;
+}
+
+TEST(ErrorIndicator, LinearDriftGivesTheNormOfAIntegratedAgainstP) {
+  // b = A x + B u: D_x b = A everywhere, so phi = |A|_2 (from the AD Jacobian
+  // of the moment system, an independent computation) and the indicator is
+  // |A|_2 int |P|_2 dt.
+  const auto ocp = load_problem("linear_oscillator", {}).ocp;
+  const DirectSolution sol = coarse_solution(ocp);
+  const int nz = ocp->nz(), nx = ocp->nx(), N = static_cast<int>(sol.s.size());
+  Eigen::VectorXd F(nz);
+  Eigen::MatrixXd Fz(nz, nz), Fu(nz, ocp->nu());
+  ocp->rhs_derivatives(sol.z.col(0).data(), sol.u.col(0).data(), F.data(), Fz.data(), Fu.data());
+  const double normA =
+      Eigen::JacobiSVD<Eigen::MatrixXd>(Fz.topLeftCorner(nx, nx)).singularValues()(0);
+  double integral = 0.0;
+  for (int k = 0; k + 1 < N; ++k) {
+    auto normP = [&](int j) {
+      return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(ocp->covariance(sol.z.col(j).data()))
+          .eigenvalues()
+          .cwiseAbs()
+          .maxCoeff();
+    };
+    integral += 0.5 * (normP(k) + normP(k + 1)) * (sol.s[k + 1] - sol.s[k]) * sol.tf;
+  }
+  for (int k = 0; k < N; k += 5)
+    EXPECT_NEAR(drift_jacobian_bound(*ocp, sol.z.col(k).data(), sol.u.col(k).data()), normA,
+                1e-7 * normA);
+  EXPECT_NEAR(error_indicator(*ocp, sol), normA * integral, 1e-7 * normA * integral);
+}
+
+TEST(ErrorIndicator, IsZeroWithoutUncertaintyAndGrowsWithTheMassSpread) {
+  const auto di = load_problem("double_integrator", {}).ocp;
+  EXPECT_EQ(error_indicator(*di, coarse_solution(di)), 0.0);
+  // Open-loop descent: D_x b holds the kinematic identity block (|.|_2 >= 1);
+  // the thrust / mu^2 terms are ~1e-3 of it. The indicator follows |P|, which
+  // the mass variance dominates: 25 times P0 gives about 25 times the indicator.
+  const auto narrow = load_problem("powered_descent_open_loop", {}).ocp;
+  const auto wide = load_problem("powered_descent_open_loop", {"P0_scale=25"}).ocp;
+  const DirectSolution a = coarse_solution(narrow), b = coarse_solution(wide);
+  EXPECT_GE(drift_jacobian_bound(*narrow, a.z.col(0).data(), a.u.col(0).data()), 1.0);
+  const double ia = error_indicator(*narrow, a), ib = error_indicator(*wide, b);
+  EXPECT_GT(ia, 0.0);
+  EXPECT_GT(ib, 10 * ia);
+  EXPECT_LT(ib, 40 * ia);
+}
+
+}  // namespace
+}  // namespace statlin
