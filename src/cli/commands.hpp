@@ -1,7 +1,6 @@
 #pragma once
 // The statlin subcommands. Each registers its options on the CLI11 app and
 // returns the action to run after parsing; the action returns the exit code.
-// `compare` joins here when it lands.
 #include <CLI/CLI.hpp>
 #include <functional>
 
@@ -15,5 +14,6 @@ Action add_solve_command(CLI::App& app);
 Action add_mc_command(CLI::App& app);
 Action add_accessibility_command(CLI::App& app);  // src/cli/accessibility_command.cpp
 Action add_continue_command(CLI::App& app);       // src/cli/continue_command.cpp
+Action add_compare_command(CLI::App& app);        // src/cli/compare_command.cpp
 
 }  // namespace statlin::cli

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   auto mc = statlin::cli::add_mc_command(app);
   auto accessibility = statlin::cli::add_accessibility_command(app);
   auto continuation = statlin::cli::add_continue_command(app);
+  auto compare = statlin::cli::add_compare_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -31,6 +32,7 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("mc")) return mc();
     if (app.got_subcommand("accessibility")) return accessibility();
     if (app.got_subcommand("continue")) return continuation();
+    if (app.got_subcommand("compare")) return compare();
   } catch (const statlin::InputError& e) {
     std::cerr << "statlin: " << e.what() << "\n";
     return 2;
