@@ -518,12 +518,15 @@ DirectSolution as_direct_solution(const IndirectSolution& is) {
   }
   d.costate0 = is.costate0;
   d.summary.solver = is.summary.solver;
-  d.summary.converged = is.summary.converged;
+  // Without an extremal there is no solution to use, whatever Newton said.
+  d.summary.converged = is.summary.converged && !e.s.empty();
   d.summary.termination = is.summary.termination;
   // The report prints "<solver>: <termination>"; do not say the solver twice.
   const std::string prefix = is.summary.solver + ": ";
   if (d.summary.termination.rfind(prefix, 0) == 0)
     d.summary.termination = d.summary.termination.substr(prefix.size());
+  if (e.s.empty() && !is.summary.last_failure.empty())
+    d.summary.termination += "; " + is.summary.last_failure;
   if (!is.summary.converged && !is.summary.worst_equation_name.empty())
     d.summary.termination += "; worst equation: " + is.summary.worst_equation_name;
   d.summary.iterations = is.summary.iterations;

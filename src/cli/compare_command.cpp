@@ -140,7 +140,9 @@ Action add_compare_command(CLI::App& app) {
                               s.cost.terminal_cov,
                               s.cost.running_cov,
                               s.cost.regularization};
-      const auto std_f = r.json.at("final_std").get<std::vector<double>>();
+      const auto std_f = r.json.contains("final_std")
+                             ? r.json.at("final_std").get<std::vector<double>>()
+                             : std::vector<double>(ocp.nx(), std::nan(""));
       row.insert(row.end(), std_f.begin(), std_f.end());
       const double dcost = (s.cost.total - direct.cost.total) / std::abs(direct.cost.total);
       row.insert(row.end(),
@@ -150,7 +152,7 @@ Action add_compare_command(CLI::App& app) {
                               {"converged", s.summary.converged},
                               {"termination", s.summary.termination},
                               {"tf", s.tf},
-                              {"cost", r.json.at("cost")},
+                              {"cost", r.json.value("cost", nlohmann::json())},
                               {"final_std", std_f},
                               {"iterations", s.summary.iterations},
                               {"wall_s", s.summary.wall_s},

@@ -62,6 +62,30 @@ IndirectGuess indirect_guess(const StoredSolution& stored, const Eigen::MatrixXd
 nlohmann::json write_solution_files(const std::filesystem::path& dir,
                                     const ProblemInstance& problem, const DirectSolution& solution,
                                     const nlohmann::json& indirect) {
+  if (solution.s.size() < 2) {
+    // Nothing to sample (an indirect solve whose final extremal could not be
+    // integrated): the diagnostics still go to solution.json, without a
+    // trajectory, and the run reports that it did not converge.
+    nlohmann::json j = {{"problem", problem.entry.name},
+                        {"method", solution.method},
+                        {"converged", false},
+                        {"tf", solution.tf},
+                        {"costate0", to_json_array(solution.costate0)},
+                        {"summary",
+                         {{"solver", solution.summary.solver},
+                          {"termination", solution.summary.termination},
+                          {"iterations", solution.summary.iterations},
+                          {"wall_s", solution.summary.wall_s}}},
+                        {"error", "no trajectory: the solution could not be sampled"},
+                        {"config", problem.config.to_json()},
+                        {"config_toml", problem.config.to_toml()}};
+    if (!indirect.is_null()) j["indirect"] = indirect;
+    ensure_directory(dir.string());
+    write_file_atomically((dir / "solution.json").string(), j.dump(2) + "\n");
+    std::error_code ec;
+    std::filesystem::remove(dir / "trajectory.csv", ec);  // not one from an earlier run
+    return j;
+  }
   const SolutionChecks checks = check_solution(problem.ocp, solution);
   nlohmann::json j = solution_json(*problem.ocp, solution, checks, problem.entry.name,
                                    problem.config.to_json(), problem.config.to_toml());
