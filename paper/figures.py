@@ -216,11 +216,9 @@ def trajectories(solution_dir, mc_dir, out, title=None):
 
     # ---- right: the thrust norm ------------------------------------------------
     if feedback:
-        # The recorded norm is the model's control_norm at the sample's state: the
-        # bare command rho + Kn.xbar for Problem 8, its smooth saturation for
-        # Problem 7. The true SDE applies the exact saturation, so the thrust the
-        # samples realise is that norm clamped to [umin, umax].
-        realised = lambda v: np.clip(v, umin, umax)  # noqa: E731
+        # The recorded norm is what the true SDE applies (Ocp::applied_control_norm:
+        # the exact saturation of the command at the sample's state).
+        realised = lambda v: np.asarray(v)  # noqa: E731
         lo = realised(column(errors, "u_norm_min", errors_path))
         hi = realised(column(errors, "u_norm_max", errors_path))
         au.fill_between(et, lo, hi, color="C1", alpha=0.3, lw=0,

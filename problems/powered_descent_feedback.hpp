@@ -131,6 +131,10 @@ struct PoweredDescentFeedback {
     powered_descent::dynamics(p_, x, n * std::cos(a), n * std::sin(a), n, dx);
   }
   double control_norm(const double* m, const double* nu) const { return thrust_norm(m, nu); }
+  // What sde_drift applies: the exact saturation of the command at x.
+  double applied_control_norm(const double* x, const double* nu) const {
+    return exact_saturation(norm_command(x, nu), p_.umin, p_.umax);
+  }
 
   // nu (the solver's form) -> the absolute form, at the mean m; and back.
   void export_control(const double* m, const double* nu, double* out) const {

@@ -119,7 +119,8 @@ TEST(MonteCarloPaths, RecordingChangesNoOtherNumber) {
 
 TEST(MonteCarloPaths, PathsAreTheSamplesOfTheMomentsAndTheBand) {
   // With every sample recorded, the paths' own statistics are the moments and
-  // the band, and each recorded norm is control_norm at the recorded state.
+  // the band, and each recorded norm is the applied (exactly saturated) norm at
+  // the recorded state, inside the actuator bounds.
   const auto p = statlin::load_problem("powered_descent_chance", {});
   const ControlLaw law = feedback_law();
   const long N = 200;
@@ -132,8 +133,10 @@ TEST(MonteCarloPaths, PathsAreTheSamplesOfTheMomentsAndTheBand) {
     Eigen::MatrixXd x(5, N);
     for (long i = 0; i < N; ++i) {
       x.col(i) = r.path_states[i].col(k);
-      EXPECT_EQ(r.path_control_norm(i, k), p.ocp->control_norm(x.col(i).data(), nu.data()));
+      EXPECT_EQ(r.path_control_norm(i, k), p.ocp->applied_control_norm(x.col(i).data(), nu.data()));
     }
+    EXPECT_GE(r.control_norm_min(k), p.config.number("umin"));
+    EXPECT_LE(r.control_norm_max(k), p.config.number("umax"));
     const Eigen::VectorXd mean = x.rowwise().mean();
     const Eigen::MatrixXd c = x.colwise() - mean;
     const Eigen::MatrixXd cov = c * c.transpose() / (N - 1.0);

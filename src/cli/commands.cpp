@@ -198,6 +198,8 @@ Action add_solve_command(CLI::App& app) {
   cmd->add_option("--out", a->out, "output directory")->required();
   return [a] {
     ProblemInstance problem = load_problem(a->config, a->overrides);
+    // solution.json's config records the grid actually used.
+    if (a->nodes > 0) problem.config.apply_override("nodes=" + std::to_string(a->nodes));
     const bool shooting = a->method == "multiple-shooting" || a->method == "single-shooting";
     const bool indirect = a->method == "indirect";
     if (a->method != "direct" && !shooting && !indirect)

@@ -160,7 +160,7 @@ void simulate_sample(const Ocp& ocp, const SamplePlan p, SampleStream& rng, doub
       const double after = x[c] - mean[c];
       for (int r = 0; r < nx; ++r) C[r + c * nx] += after * delta[r];
     }
-    norms[k] = ocp.control_norm(x, p.u_snapshots + static_cast<std::size_t>(k) * nu);
+    norms[k] = ocp.applied_control_norm(x, p.u_snapshots + static_cast<std::size_t>(k) * nu);
     if (path != nullptr) std::copy(x, x + nx, path + static_cast<std::size_t>(k) * nx);
   };
   snapshot(0);

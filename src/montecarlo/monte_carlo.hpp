@@ -43,7 +43,7 @@ struct MonteCarloResult {
   // At tf, with 95% confidence half-widths (from the sample fourth moments).
   Eigen::VectorXd final_mean, final_std, final_mean_ci, final_std_ci;
   Eigen::MatrixXd final_cov, final_cov_ci;
-  // The control norm each sample realises at each snapshot, ocp.control_norm(x, u)
+  // The control norm each sample realises at each snapshot, ocp.applied_control_norm(x, u)
   // at the sample's state x with the control u the law applies from that
   // snapshot on (at tf: the law at tf): its min, mean and max over all samples.
   Eigen::VectorXd control_norm_min, control_norm_mean, control_norm_max;  // M

@@ -82,6 +82,10 @@ class Ocp {
   virtual void sde_drift(const double* x, const double* u, double* dx) const = 0;
   virtual void dispersion(const double* x, const double* u, double* G) const = 0;
   virtual double control_norm(const double* m, const double* u) const = 0;
+  // The control norm the true SDE applies at state x under the exported
+  // control u (feedback laws: with the exact saturation of sde_drift), for
+  // the Monte Carlo's realised-norm band; control_norm where they agree.
+  virtual double applied_control_norm(const double* x, const double* u) const = 0;
 
   // ---- layout helpers -------------------------------------------------------
   int nw() const { return data().nw; }

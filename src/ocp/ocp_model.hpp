@@ -17,6 +17,11 @@ struct has_export : std::false_type {};
 template <class M>
 struct has_export<M, std::void_t<decltype(&M::export_control)>> : std::true_type {};
 
+template <class M, class = void>
+struct has_applied_norm : std::false_type {};
+template <class M>
+struct has_applied_norm<M, std::void_t<decltype(&M::applied_control_norm)>> : std::true_type {};
+
 template <class System>
 class OcpModel final : public Ocp {
  public:
@@ -144,6 +149,12 @@ class OcpModel final : public Ocp {
   }
   double control_norm(const double* m, const double* u) const override {
     return system_.model.control_norm(m, u);
+  }
+  double applied_control_norm(const double* x, const double* u) const override {
+    if constexpr (has_applied_norm<typename System::ModelType>::value)
+      return system_.model.applied_control_norm(x, u);
+    else
+      return system_.model.control_norm(x, u);
   }
   void export_control(const double* z, const double* u, double* out) const override {
     if constexpr (has_export<typename System::ModelType>::value)
