@@ -13,4 +13,5 @@ gtest_discover_tests(statlin_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 # data/paper_reduced_reference.csv with the tolerances stated in the script.
 add_test(NAME PaperReducedMatchesTheReference
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/paper/check_reduced.py --bin $<TARGET_FILE:statlin>)
-set_tests_properties(PaperReducedMatchesTheReference PROPERTIES TIMEOUT 900)
+# COST: ctest -j starts the longest test first instead of last.
+set_tests_properties(PaperReducedMatchesTheReference PROPERTIES TIMEOUT 900 COST 1000)
