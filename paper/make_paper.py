@@ -292,6 +292,8 @@ ALTERNATIVES = [  # (problem, label, overrides): each against the shipped defaul
      ["Q_scale=1", "gain_penalty=1"]),
     ("powered_descent_chance", "feedback on the absolute state (feedback_form = absolute)",
      ["feedback_form=absolute"]),
+    ("powered_descent_chance", "one joint chance constraint: both bounds together with "
+     "probability >= 0.99 (Bonferroni: each bound at 0.995)", ["p=0.995"]),
 ]
 
 
@@ -449,7 +451,9 @@ def write_report(out, s, reduced, table, paths, access, alternatives, wall, time
              "Problem 5. Shipped as the default, the printed values in "
              "`powered_descent_*_as_printed`.",
              "- **Per-bound chance constraints** (Problem 8): one constraint per actuator bound, "
-             "each at level p, as the paper writes them; squared form, p >= 0.5.",
+             "each at level p, as the paper writes them; squared form, p >= 0.5. The joint "
+             "reading (both bounds together with probability >= p) is bounded by Bonferroni: "
+             "each bound at (1 + p) / 2; measured below.",
              "- **Feedback on the deviation from the mean** in the solver (commands at the mean), "
              "exported in the paper's absolute form u = (rho + Kn x)(cos, sin)(theta + Kd x); "
              "`feedback_form = absolute` solves in the absolute form.",
