@@ -219,7 +219,7 @@ class ArclengthSystem final : public NonlinearSystem {
 
   const OcpAt& ocp_at_;
   const PathPoint& from_;
-  const IndirectOptions& options_;
+  IndirectOptions options_;  // by value: callers pass corrector_options(...), a temporary
   StepVariable variable_;
   Eigen::VectorXd scale_, tangent_, predicted_;
   double difference_;
@@ -323,14 +323,21 @@ ContinuationResult continue_solution(const OcpAt& ocp_at, const PathPoint& start
     s(n) = span > 0 ? span : 1.0;
     return s;
   };
-  const double tau_difference = [&] { return o.tangent_difference; }();
   auto derivatives_at = [&](const PathPoint& p) {
-    const double d = tau_difference * std::max(1.0, std::abs(p.tau));
+    const double d = o.tangent_difference * std::max(1.0, std::abs(p.tau));
     ShootingDerivatives sd =
         shooting_derivatives(ocp_at, p, o.indirect, var.theta(p.tau - d), var.theta(p.tau + d));
     // In tau: dS/dtau = dS/dtheta dtheta/dtau.
     sd.S_theta *= (var.theta(p.tau + d) - var.theta(p.tau - d)) / (2 * d);
     return sd;
+  };
+  // Natural-parameter monitor of an accepted indirect point: the sign of
+  // det S_Y and the tangent dY/dtau, from one evaluation of the derivatives
+  // (the tangent predictor reuses it for every step tried from the point).
+  auto natural_monitor = [&](PathPoint& p) {
+    const ShootingDerivatives d = derivatives_at(p);
+    p.det_sign = sign_of_determinant(d.S_y);
+    p.dy_dtau = -d.S_y.colPivHouseholderQr().solve(d.S_theta);
   };
   auto refresh_tangent = [&](PathPoint& p, const Eigen::VectorXd& orientation) {
     tangent = path_tangent(derivatives_at(p), scale, orientation);
@@ -344,9 +351,10 @@ ContinuationResult continue_solution(const OcpAt& ocp_at, const PathPoint& start
     refresh_tangent(current, orient);
   } else if (indirect) {
     try {
-      current.det_sign = sign_of_determinant(derivatives_at(current).S_y);
+      natural_monitor(current);
     } catch (const SolverError&) {
       current.det_sign = 0.0;
+      current.dy_dtau.resize(0);
     }
   }
 
@@ -427,9 +435,8 @@ ContinuationResult continue_solution(const OcpAt& ocp_at, const PathPoint& start
           if (std::abs(dt) > 0)
             prediction +=
                 (dtau / dt) * (tangent.t.head(n).array() * scale.head(n).array()).matrix();
-        } else if (o.predictor == Predictor::tangent) {
-          const ShootingDerivatives d = derivatives_at(current);
-          prediction = current.unknowns - dtau * d.S_y.colPivHouseholderQr().solve(d.S_theta);
+        } else if (o.predictor == Predictor::tangent && current.dy_dtau.size() > 0) {
+          prediction = current.unknowns + dtau * current.dy_dtau;
         } else if (o.predictor == Predictor::secant && previous) {
           prediction = current.unknowns + (dtau / (current.tau - previous->tau)) *
                                               (current.unknowns - previous->unknowns);
@@ -471,7 +478,7 @@ ContinuationResult continue_solution(const OcpAt& ocp_at, const PathPoint& start
             event = "bifurcation: det of the augmented Jacobian changes sign between " +
                     number(current.value) + " and " + number(next.value);
         } else if (indirect) {
-          next.det_sign = sign_of_determinant(derivatives_at(next).S_y);
+          natural_monitor(next);
           if (current.det_sign * next.det_sign < 0)
             event = "det S_Y changes sign between " + number(current.value) + " and " +
                     number(next.value) + ": a fold or bifurcation was crossed (try --arclength)";

@@ -70,8 +70,9 @@ struct PathPoint {
   DirectSolution solution;   // the output form (an indirect solution converted)
   std::optional<IndirectSolution> indirect;
   std::shared_ptr<const Ocp> ocp;
-  double det_sign = 0.0;  // sign of det of S_Y (natural) or of the augmented Jacobian; 0 unknown
-  double dtau_ds = 0.0;   // arclength: tau component of the unit tangent
+  double det_sign = 0.0;    // sign of det of S_Y (natural) or of the augmented Jacobian; 0 unknown
+  double dtau_ds = 0.0;     // arclength: tau component of the unit tangent
+  Eigen::VectorXd dy_dtau;  // natural indirect mode: the tangent -S_Y^-1 S_tau (empty: unknown)
 };
 
 // One attempted step (the first row is the starting solution).

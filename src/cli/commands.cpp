@@ -231,15 +231,8 @@ Action add_solve_command(CLI::App& app) {
     std::optional<InitialGuess> guess;
     std::optional<StoredSolution> stored_init;
     if (!a->init.empty()) {
-      StoredSolution stored = read_solution(a->init);
-      stored_init = stored;
-      if (stored.problem != problem.entry.name)
-        throw InputError(a->init + ": a solution of '" + stored.problem + "', not '" +
-                         problem.entry.name + "'");
-      if (stored.guess.z.rows() != problem.ocp->nz() || stored.guess.u.rows() != problem.ocp->nu())
-        throw InputError(a->init + ": state or control dimension differs from the problem");
-      guess = stored.guess;
-      guess->u = problem.ocp->import_controls(guess->z, guess->u);
+      stored_init = read_solution(a->init);
+      guess = start_guess(*stored_init, problem.entry.name, *problem.ocp, a->init);
     }
     const InitialGuess* start = guess ? &*guess : nullptr;
     DirectSolution sol;

@@ -44,53 +44,12 @@ struct ContinueArgs {
   std::vector<std::string> overrides;
 };
 
-nlohmann::json args_json(const ContinueArgs& a) {
-  return {{"config", a.config},
-          {"param", a.param},
-          {"from", a.from},
-          {"to", a.to},
-          {"method", a.method},
-          {"init", a.init},
-          {"predictor", a.predictor},
-          {"steps", a.steps},
-          {"scheme", a.scheme},
-          {"max_steps", a.max_steps},
-          {"nodes", a.nodes},
-          {"arcs", a.arcs},
-          {"first_step", a.first_step},
-          {"min_step", a.min_step},
-          {"max_step", a.max_step},
-          {"max_wall", a.max_wall},
-          {"arclength", a.arclength},
-          {"mc_samples", a.mc_samples},
-          {"mc_seed", a.mc_seed},
-          {"mc_threads", a.mc_threads},
-          {"set", a.overrides}};
-}
-
-void args_from_json(const nlohmann::json& j, ContinueArgs& a) {
-  a.config = j.at("config");
-  a.param = j.at("param");
-  a.from = j.at("from");
-  a.to = j.at("to");
-  a.method = j.at("method");
-  a.init = j.at("init");
-  a.predictor = j.at("predictor");
-  a.steps = j.at("steps");
-  a.scheme = j.at("scheme");
-  a.max_steps = j.at("max_steps");
-  a.nodes = j.at("nodes");
-  a.arcs = j.at("arcs");
-  a.first_step = j.at("first_step");
-  a.min_step = j.at("min_step");
-  a.max_step = j.at("max_step");
-  a.max_wall = j.at("max_wall");
-  a.arclength = j.at("arclength");
-  a.mc_samples = j.at("mc_samples");
-  a.mc_seed = j.at("mc_seed");
-  a.mc_threads = j.at("mc_threads");
-  a.overrides = j.at("set").get<std::vector<std::string>>();
-}
+// continuation.json's "arguments", read back by --resume (not `out`, `resume`: the
+// resumed run keeps its own).
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ContinueArgs, config, param, method, init, predictor, steps,
+                                   scheme, from, to, max_steps, nodes, arcs, first_step, min_step,
+                                   max_step, max_wall, arclength, mc_samples, mc_seed, mc_threads,
+                                   overrides)
 
 std::string assignment(const std::string& key, double value) {
   char buf[64];
@@ -163,7 +122,7 @@ Action add_continue_command(CLI::App& app) {
       std::ifstream in(settings);
       if (!in) throw InputError(settings + ": cannot read (is " + args.resume + " a path?)");
       try {
-        args_from_json(nlohmann::json::parse(in).at("arguments"), args);
+        nlohmann::json::parse(in).at("arguments").get_to(args);
       } catch (const nlohmann::json::exception& e) {
         throw InputError(settings + ": " + e.what());
       }
@@ -270,14 +229,8 @@ Action add_continue_command(CLI::App& app) {
     double resume_step = 0.0;
     auto start_from_file = [&](const std::string& file, double theta) {
       const StoredSolution stored = read_solution(file);
-      if (stored.problem != base.entry.name)
-        throw InputError(file + ": a solution of '" + stored.problem + "', not '" +
-                         base.entry.name + "'");
       const auto ocp = ocp_at(theta);
-      if (stored.guess.z.rows() != ocp->nz() || stored.guess.u.rows() != ocp->nu())
-        throw InputError(file + ": state or control dimension differs from the problem");
-      InitialGuess guess = stored.guess;
-      guess.u = ocp->import_controls(guess.z, guess.u);
+      const InitialGuess guess = start_guess(stored, base.entry.name, *ocp, file);
       if (!indirect) {
         DirectOptions d = o.direct;
         return direct_start(ocp_at, theta, &guess, d);
@@ -336,7 +289,7 @@ Action add_continue_command(CLI::App& app) {
     }
     write_file_atomically(
         (dir / "continuation.json").string(),
-        nlohmann::json{{"arguments", args_json(args)}, {"status", "running"}}.dump(2) + "\n");
+        nlohmann::json{{"arguments", nlohmann::json(args)}, {"status", "running"}}.dump(2) + "\n");
 
     // ---- the path ----
     const auto header = path_header(*base.ocp);
@@ -422,7 +375,7 @@ Action add_continue_command(CLI::App& app) {
                           first_index, resume_step);
     if (tty) std::fprintf(stderr, "\n");
     write_file_atomically((dir / "continuation.json").string(),
-                          nlohmann::json{{"arguments", args_json(args)},
+                          nlohmann::json{{"arguments", nlohmann::json(args)},
                                          {"status", r.completed ? "completed" : "stopped"},
                                          {"reason", r.reason},
                                          {"events", r.events},

@@ -40,6 +40,17 @@ nlohmann::json indirect_block(std::shared_ptr<const Ocp> ocp, const IndirectSolu
           {"maximum_condition", maximum}};
 }
 
+InitialGuess start_guess(const StoredSolution& stored, const std::string& problem, const Ocp& ocp,
+                         const std::string& path) {
+  if (stored.problem != problem)
+    throw InputError(path + ": a solution of '" + stored.problem + "', not '" + problem + "'");
+  if (stored.guess.z.rows() != ocp.nz() || stored.guess.u.rows() != ocp.nu())
+    throw InputError(path + ": state or control dimension differs from the problem");
+  InitialGuess guess = stored.guess;
+  guess.u = ocp.import_controls(guess.z, guess.u);
+  return guess;
+}
+
 IndirectGuess indirect_guess(const StoredSolution& stored, const Eigen::MatrixXd& u,
                              const std::string& path, int arcs) {
   IndirectGuess g;

@@ -20,6 +20,12 @@ namespace statlin::cli {
 nlohmann::json indirect_block(std::shared_ptr<const Ocp> ocp, const IndirectSolution& solution,
                               const std::string& initialisation, int arcs);
 
+// A stored solution as a start for `problem` (its name) on `ocp`: InputError
+// naming `path` when it belongs to another problem or its dimensions differ;
+// the guess's controls imported to the solver's form.
+InitialGuess start_guess(const StoredSolution& stored, const std::string& problem, const Ocp& ocp,
+                         const std::string& path);
+
 // Where the indirect method starts from a stored solution (u: its controls in
 // the solver's form): costate0, tf and the trajectory, and the shooting
 // unknowns themselves when the file is an indirect solution with `arcs` arcs.
