@@ -213,6 +213,7 @@ NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
   opt->SetStringValue("nlp_scaling_method",
                       options.user_scaling ? "user-scaling" : "gradient-based");
   opt->SetStringValue("mu_strategy", "adaptive");
+  opt->SetIntegerValue("mumps_pivot_order", options.mumps_pivot_order);
   if (warm != nullptr) {
     // Near a solution: keep the iterate where it is and start with a small
     // barrier parameter, or IPOPT walks away from the start it was given.
@@ -226,7 +227,10 @@ NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
     opt->SetNumericValue("mu_init", 1e-6);
   }
   const auto start = Clock::now();
-  if (app->Initialize() != Ipopt::Solve_Succeeded) throw SolverError("IPOPT failed to initialise");
+  // "": no ipopt.opt from the working directory, which would silently override
+  // the options above and make results depend on where statlin runs.
+  if (app->Initialize("") != Ipopt::Solve_Succeeded)
+    throw SolverError("IPOPT failed to initialise");
   const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(tnlp);
   result.summary.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
   result.summary.function_eval_s = eval_s;

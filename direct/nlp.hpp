@@ -46,6 +46,13 @@ struct IpoptOptions {
   bool exact_hessian = true;  // false: L-BFGS (an option only; see issue notes)
   bool user_scaling = true;   // false: IPOPT's own gradient-based scaling
   int print_level = 0;
+  // MUMPS fill-reducing ordering (ICNTL(7)). Not MUMPS' automatic choice (7):
+  // on the larger feedback NLPs (Problem 8 at 150 nodes) it picks METIS, and
+  // METIS orderings (5) differ from run to run, so two identical solves took
+  // 127, 136, 155 or 173 iterations. AMF (2) is repeatable bit for bit and was
+  // the fastest of the repeatable ones there (134 iterations, against 151 for
+  // AMD and 369 for QAMD).
+  int mumps_pivot_order = 2;
   // Start from this primal-dual point (IPOPT's warm_start_init_point, with
   // small bound pushes and barrier parameter) when its sizes match the NLP:
   // a neighbouring solution, e.g. the previous step of a continuation.

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 
 #include "direct/collocation.hpp"
 #include "direct/solution_output.hpp"
@@ -91,6 +93,27 @@ TEST(DirectCollocation, ReintegrationGapFallsAtTheSchemeOrder) {
     const double rate = std::log2(gaps[i - 1] / gaps[i]);
     EXPECT_GT(rate, 1.7) << gaps[i - 1] << " -> " << gaps[i];
   }
+}
+
+// IPOPT reads ./ipopt.opt by default, after statlin has set its options: a
+// stray file would change results depending on where statlin runs.
+TEST(DirectCollocation, AnIpoptOptFileInTheWorkingDirectoryIsIgnored) {
+  const auto p = load_problem("double_integrator", {"tf_free=true", "time_weight=1.0", "tf=1.5"});
+  const DirectSolution reference = solve(p, 21, Scheme::trapezoidal);
+  ASSERT_TRUE(reference.summary.converged);
+  ASSERT_GT(reference.summary.iterations, 1);
+  const auto dir = std::filesystem::temp_directory_path() / "statlin-ipopt-opt-test";
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "ipopt.opt") << "max_iter 1\nmumps_pivot_order 5\n";
+  const auto cwd = std::filesystem::current_path();
+  std::filesystem::current_path(dir);
+  const DirectSolution again = solve(p, 21, Scheme::trapezoidal);
+  std::filesystem::current_path(cwd);
+  std::filesystem::remove_all(dir);
+  EXPECT_TRUE(again.summary.converged) << again.summary.report();
+  EXPECT_EQ(again.summary.iterations, reference.summary.iterations);
+  EXPECT_EQ(again.tf, reference.tf);
+  EXPECT_EQ((again.z - reference.z).cwiseAbs().maxCoeff(), 0.0);
 }
 
 TEST(DirectCollocation, OpenLoopPoweredDescentAtACoarseGrid) {
