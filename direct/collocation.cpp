@@ -17,10 +17,17 @@ namespace {
 
 constexpr double inf = std::numeric_limits<double>::infinity();
 
-// A block of nz defect rows:  sum_lin c z_p  -  tf sum_F beta F(z_p, u_p)  = 0.
+// A block of nz defect rows:  sum_lin c z_p  -  tf sum_F beta F(z_e, u_e)  = 0,
+// where each right-hand side term is an evaluation e: the state of one point
+// with the control of one point. They are the same point except under the
+// zero-order hold, where interval k uses u_k at both ends: F(z_{k+1}, u_k).
 struct Defect {
   std::vector<std::pair<int, double>> linear;  // (point, c)
-  std::vector<std::pair<int, double>> rhs;     // (point, beta)
+  std::vector<std::pair<int, double>> rhs;     // (evaluation, beta)
+};
+
+struct Evaluation {
+  int z_point, u_point;
 };
 
 // The transcription as a sparse NLP. Variables are grouped per collocation
@@ -39,11 +46,22 @@ class CollocationNlp final : public NlpProblem {
     if (N < 3) throw InputError("--nodes must be at least 3");
     const double ds = 1.0 / (N - 1);
     hs_ = options.scheme == Scheme::hermite_simpson;
+    hold_ = options.scheme == Scheme::trapezoidal_hold;
     points_ = hs_ ? 2 * N - 1 : N;
     free_tf_ = o.data().tf.free;
-    weight_.assign(points_, 0.0);
+    // Every point is evaluated with its own control (the path constraints need
+    // it); the hold adds F(z_{k+1}, u_k) per interval.
+    for (int p = 0; p < points_; ++p) evaluations_.push_back({p, p});
+    if (hold_)
+      for (int k = 0; k + 1 < N; ++k) evaluations_.push_back({k + 1, k});
+    weight_.assign(evaluations_.size(), 0.0);
     for (int k = 0; k + 1 < N; ++k) {
-      if (!hs_) {
+      if (hold_) {
+        const int right = points_ + k;  // (z_{k+1}, u_k)
+        defects_.push_back({{{k + 1, 1.0}, {k, -1.0}}, {{k, ds / 2}, {right, ds / 2}}});
+        weight_[k] += ds / 2;
+        weight_[right] += ds / 2;
+      } else if (!hs_) {
         defects_.push_back({{{k + 1, 1.0}, {k, -1.0}}, {{k, ds / 2}, {k + 1, ds / 2}}});
         weight_[k] += ds / 2;
         weight_[k + 1] += ds / 2;
@@ -60,9 +78,13 @@ class CollocationNlp final : public NlpProblem {
     }
     for (int p = 0; p < points_; ++p)
       if (!hs_ || p % 2 == 0) constrained_points_.push_back(p);
-    point_defects_.resize(points_);
+    eval_defects_.resize(evaluations_.size());
     for (int d = 0; d < static_cast<int>(defects_.size()); ++d)
-      for (auto [p, beta] : defects_[d].rhs) point_defects_[p].push_back({d, beta});
+      for (auto [e, beta] : defects_[d].rhs) eval_defects_[e].push_back({d, beta});
+    // The last node's control is not used by any interval under the hold: tie
+    // it to the last interval's, u_{N-1} = u_{N-2}, so that it is determined
+    // and the path constraints at tf see the control actually applied.
+    ntie_ = hold_ ? nu_ : 0;
 
     n_ = points_ * nw_ + (free_tf_ ? 1 : 0);
     if (o.has_moments() && options.covariance_minors) {
@@ -74,7 +96,7 @@ class CollocationNlp final : public NlpProblem {
     }
     nminor_ = static_cast<int>(minors_.size());
     m_ = static_cast<int>(defects_.size()) * nz_ +
-         static_cast<int>(constrained_points_.size()) * (nc_ + nminor_);
+         static_cast<int>(constrained_points_.size()) * (nc_ + nminor_) + ntie_;
     // Start: the guess interpolated onto the collocation points.
     x0_.resize(n_);
     for (int p = 0; p < points_; ++p) {
@@ -86,19 +108,23 @@ class CollocationNlp final : public NlpProblem {
     build_jacobian_structure();
     build_hessian_structure();
     tf_fixed_ = o.data().tf.value;
-    scratch_.resize(points_);
+    scratch_.resize(evaluations_.size());
   }
 
   int num_variables() const override { return n_; }
   int num_constraints() const override { return m_; }
   int points() const { return points_; }
   bool hermite_simpson() const { return hs_; }
+  bool hold() const { return hold_; }
+  const std::vector<Evaluation>& evaluations() const { return evaluations_; }
+  // Quadrature weights of the evaluations (sum 1).
   const std::vector<double>& weights() const { return weight_; }
   int num_defect_rows() const { return static_cast<int>(defects_.size()) * nz_; }
   // Rows: defects, then path constraints, then the covariance minors.
   int first_minor_row() const {
     return num_defect_rows() + static_cast<int>(constrained_points_.size()) * nc_;
   }
+  int first_tie_row() const { return m_ - ntie_; }
   double tf(const double* x) const { return free_tf_ ? x[n_ - 1] : tf_fixed_; }
 
   void bounds(double* xl, double* xu, double* gl, double* gu) const override {
@@ -123,6 +149,7 @@ class CollocationNlp final : public NlpProblem {
     const int nd = num_defect_rows();
     for (int r = 0; r < nd; ++r) gl[r] = gu[r] = 0.0;
     for (int r = nd; r < m_; ++r) gl[r] = 0.0, gu[r] = inf;
+    for (int r = first_tie_row(); r < m_; ++r) gl[r] = gu[r] = 0.0;
   }
 
   void initial_point(double* x) const override { std::copy(x0_.data(), x0_.data() + n_, x); }
@@ -130,7 +157,8 @@ class CollocationNlp final : public NlpProblem {
   double objective(const double* x) override {
     const double T = tf(x);
     double J = ocp_->terminal_cost(x + (points_ - 1) * nw_);
-    for (int p = 0; p < points_; ++p) J += T * weight_[p] * ocp_->running_cost(zp(x, p), up(x, p));
+    for (std::size_t e = 0; e < evaluations_.size(); ++e)
+      if (weight_[e] != 0.0) J += T * weight_[e] * ocp_->running_cost(ze(x, e), ue(x, e));
     return J;
   }
 
@@ -139,12 +167,14 @@ class CollocationNlp final : public NlpProblem {
     const double T = tf(x);
     std::vector<double> lz(nz_), lu(nu_);
     double dtf = 0.0;
-    for (int p = 0; p < points_; ++p) {
-      ocp_->running_cost_gradient(zp(x, p), up(x, p), lz.data(), lu.data());
-      const double w = T * weight_[p];
-      for (int i = 0; i < nz_; ++i) grad[p * nw_ + i] += w * lz[i];
-      for (int i = 0; i < nu_; ++i) grad[p * nw_ + nz_ + i] += w * lu[i];
-      dtf += weight_[p] * ocp_->running_cost(zp(x, p), up(x, p));
+    for (std::size_t e = 0; e < evaluations_.size(); ++e) {
+      if (weight_[e] == 0.0) continue;
+      ocp_->running_cost_gradient(ze(x, e), ue(x, e), lz.data(), lu.data());
+      const double w = T * weight_[e];
+      const int zb = evaluations_[e].z_point * nw_, ub = evaluations_[e].u_point * nw_ + nz_;
+      for (int i = 0; i < nz_; ++i) grad[zb + i] += w * lz[i];
+      for (int i = 0; i < nu_; ++i) grad[ub + i] += w * lu[i];
+      dtf += weight_[e] * ocp_->running_cost(ze(x, e), ue(x, e));
     }
     std::vector<double> phi(nz_);
     ocp_->terminal_cost_gradient(zp(x, points_ - 1), phi.data());
@@ -154,9 +184,10 @@ class CollocationNlp final : public NlpProblem {
 
   void constraints(const double* x, double* g) override {
     const double T = tf(x);
-    for (int p = 0; p < points_; ++p) {
-      scratch_[p].F.resize(nz_);
-      ocp_->rhs(zp(x, p), up(x, p), scratch_[p].F.data());
+    for (std::size_t e = 0; e < evaluations_.size(); ++e) {
+      if (eval_defects_[e].empty()) continue;
+      scratch_[e].F.resize(nz_);
+      ocp_->rhs(ze(x, e), ue(x, e), scratch_[e].F.data());
     }
     for (int d = 0; d < static_cast<int>(defects_.size()); ++d) {
       Eigen::Map<Eigen::VectorXd> gd(g + d * nz_, nz_);
@@ -178,6 +209,8 @@ class CollocationNlp final : public NlpProblem {
         gm[q * nminor_ + k] = z[mi.ii] * z[mi.jj] - z[mi.ij] * z[mi.ij];
       }
     }
+    for (int i = 0; i < ntie_; ++i)
+      g[first_tie_row() + i] = up(x, points_ - 1)[i] - up(x, points_ - 2)[i];
   }
 
   const std::vector<int>& jacobian_rows() const override { return jac_rows_; }
@@ -186,12 +219,13 @@ class CollocationNlp final : public NlpProblem {
   void jacobian_values(const double* x, double* values) override {
     const double T = tf(x);
     std::fill(values, values + jac_rows_.size(), 0.0);
-    for (int p = 0; p < points_; ++p) {
-      auto& s = scratch_[p];
+    for (std::size_t e = 0; e < evaluations_.size(); ++e) {
+      if (eval_defects_[e].empty()) continue;
+      auto& s = scratch_[e];
       s.F.resize(nz_);
       s.Fz.resize(nz_, nz_);
       s.Fu.resize(nz_, nu_);
-      ocp_->rhs_derivatives(zp(x, p), up(x, p), s.F.data(), s.Fz.data(), s.Fu.data());
+      ocp_->rhs_derivatives(ze(x, e), ue(x, e), s.F.data(), s.Fz.data(), s.Fu.data());
     }
     for (int d = 0; d < static_cast<int>(defects_.size()); ++d) {
       const auto& idx = defect_index_[d];
@@ -235,6 +269,10 @@ class CollocationNlp final : public NlpProblem {
         values[e[2]] += -2.0 * z[mi.ij];
       }
     }
+    for (int i = 0; i < ntie_; ++i) {
+      values[tie_jac_index_[i][0]] += 1.0;
+      values[tie_jac_index_[i][1]] -= 1.0;
+    }
   }
 
   const std::vector<int>& hessian_rows() const override { return hess_rows_; }
@@ -252,26 +290,29 @@ class CollocationNlp final : public NlpProblem {
     std::vector<int> constraint_slot(points_, -1);
     for (std::size_t q = 0; q < constrained_points_.size(); ++q)
       constraint_slot[constrained_points_[q]] = static_cast<int>(q);
-    for (int p = 0; p < points_; ++p) {
-      // The node Lagrangian tf (sigma w_p l + mu_tilde . F) + rho . c, mu_tilde = -sum beta nu_d.
+    for (int e = 0; e < static_cast<int>(evaluations_.size()); ++e) {
+      // The evaluation's Lagrangian tf (sigma w_e l + mu_tilde . F) + rho . c,
+      // mu_tilde = -sum beta nu_d; the path constraints sit on the evaluations
+      // of a point with its own control (e < points_).
       mu.setZero();
-      for (auto [d, beta] : point_defects_[p])
+      for (auto [d, beta] : eval_defects_[e])
         mu -= beta * Eigen::Map<const Eigen::VectorXd>(lambda + d * nz_, nz_);
-      const int q = constraint_slot[p];
+      const int q = e < points_ ? constraint_slot[e] : -1;
       for (int i = 0; i < nc_; ++i) rho[i] = q >= 0 ? lambda_c[q * nc_ + i] : 0.0;
+      if (eval_defects_[e].empty() && weight_[e] == 0.0 && q < 0) continue;
       const Eigen::VectorXd tmu = T * mu;
-      ocp_->node_hessian(zp(x, p), up(x, p), sigma * T * weight_[p], tmu.data(),
+      ocp_->node_hessian(ze(x, e), ue(x, e), sigma * T * weight_[e], tmu.data(),
                          nc_ > 0 ? rho.data() : nullptr, H.data());
-      const auto& block = hess_point_index_[p];
+      const auto& block = hess_eval_index_[e];
       for (int c = 0; c < nw_; ++c)
         for (int r = c; r < nw_; ++r) add(values, block[r + c * nw_], H(r, c));
-      if (free_tf_) {
-        ocp_->rhs_derivatives(zp(x, p), up(x, p), F.data(), Fz.data(), Fu.data());
-        ocp_->running_cost_gradient(zp(x, p), up(x, p), lz.data(), lu.data());
-        const Eigen::VectorXd gz = sigma * weight_[p] * lz + Fz.transpose() * mu;
-        const Eigen::VectorXd gu = sigma * weight_[p] * lu + Fu.transpose() * mu;
-        for (int j = 0; j < nz_; ++j) values[hess_tf_index_[p][j]] += gz(j);
-        for (int j = 0; j < nu_; ++j) values[hess_tf_index_[p][nz_ + j]] += gu(j);
+      if (free_tf_ && (weight_[e] != 0.0 || !eval_defects_[e].empty())) {
+        ocp_->rhs_derivatives(ze(x, e), ue(x, e), F.data(), Fz.data(), Fu.data());
+        ocp_->running_cost_gradient(ze(x, e), ue(x, e), lz.data(), lu.data());
+        const Eigen::VectorXd gz = sigma * weight_[e] * lz + Fz.transpose() * mu;
+        const Eigen::VectorXd gu = sigma * weight_[e] * lu + Fu.transpose() * mu;
+        for (int j = 0; j < nz_; ++j) values[hess_tf_index_[e][j]] += gz(j);
+        for (int j = 0; j < nu_; ++j) values[hess_tf_index_[e][nz_ + j]] += gu(j);
       }
     }
     const double* lambda_m = lambda + first_minor_row();
@@ -330,6 +371,12 @@ class CollocationNlp final : public NlpProblem {
 
   const double* zp(const double* x, int p) const { return x + p * nw_; }
   const double* up(const double* x, int p) const { return x + p * nw_ + nz_; }
+  const double* ze(const double* x, std::size_t e) const { return zp(x, evaluations_[e].z_point); }
+  const double* ue(const double* x, std::size_t e) const { return up(x, evaluations_[e].u_point); }
+  // The NLP variable of an evaluation's (z, u) component j.
+  int variable(std::size_t e, int j) const {
+    return j < nz_ ? evaluations_[e].z_point * nw_ + j : evaluations_[e].u_point * nw_ + j;
+  }
   int variables_per_point() const { return nw_; }
 
  private:
@@ -358,13 +405,13 @@ class CollocationNlp final : public NlpProblem {
     for (int d = 0; d < static_cast<int>(defects_.size()); ++d) {
       const int r0 = d * nz_;
       auto& idx = defect_index_[d];
-      for (auto [p, beta] : defects_[d].rhs) {
+      for (auto [e, beta] : defects_[d].rhs) {
         (void)beta;
         std::vector<int> block(static_cast<std::size_t>(nz_) * nw_);
         for (int j = 0; j < nw_; ++j)
           for (int i = 0; i < nz_; ++i)
             block[i + j * nz_] = jac_pattern_[i + j * nz_]
-                                     ? entry(index, jac_rows_, jac_cols_, r0 + i, p * nw_ + j)
+                                     ? entry(index, jac_rows_, jac_cols_, r0 + i, variable(e, j))
                                      : -1;
         idx.rhs.push_back(std::move(block));
       }
@@ -404,6 +451,12 @@ class CollocationNlp final : public NlpProblem {
                                     entry(index, jac_rows_, jac_cols_, r, base + mi.ij)});
       }
     }
+    for (int i = 0; i < ntie_; ++i) {
+      const int r = first_tie_row() + i;
+      tie_jac_index_.push_back(
+          {entry(index, jac_rows_, jac_cols_, r, (points_ - 1) * nw_ + nz_ + i),
+           entry(index, jac_rows_, jac_cols_, r, (points_ - 2) * nw_ + nz_ + i)});
+    }
   }
 
   void build_hessian_structure() {
@@ -411,13 +464,17 @@ class CollocationNlp final : public NlpProblem {
     auto structural = [&](int r, int c) {
       return hess_pattern_[r + c * nw_] || hess_pattern_[c + r * nw_];
     };
-    hess_point_index_.assign(points_, std::vector<int>(static_cast<std::size_t>(nw_) * nw_, -1));
-    for (int p = 0; p < points_; ++p)
+    hess_eval_index_.assign(evaluations_.size(),
+                            std::vector<int>(static_cast<std::size_t>(nw_) * nw_, -1));
+    for (std::size_t e = 0; e < evaluations_.size(); ++e)
       for (int c = 0; c < nw_; ++c)
         for (int r = c; r < nw_; ++r)
-          if (structural(r, c))
-            hess_point_index_[p][r + c * nw_] =
-                entry(index, hess_rows_, hess_cols_, p * nw_ + r, p * nw_ + c);
+          if (structural(r, c)) {
+            // Under the hold, (z_{k+1}, u_k) puts a control before its state.
+            const int a = variable(e, r), b = variable(e, c);
+            hess_eval_index_[e][r + c * nw_] =
+                entry(index, hess_rows_, hess_cols_, std::max(a, b), std::min(a, b));
+          }
     for (int q : constrained_points_) {
       const int base = q * nw_;
       for (const Minor& mi : minors_)
@@ -433,10 +490,10 @@ class CollocationNlp final : public NlpProblem {
         hess_terminal_index_[r + c * nz_] =
             entry(index, hess_rows_, hess_cols_, last + r, last + c);
     if (free_tf_) {
-      hess_tf_index_.assign(points_, std::vector<int>(nw_));
-      for (int p = 0; p < points_; ++p)
+      hess_tf_index_.assign(evaluations_.size(), std::vector<int>(nw_));
+      for (std::size_t e = 0; e < evaluations_.size(); ++e)
         for (int j = 0; j < nw_; ++j)
-          hess_tf_index_[p][j] = entry(index, hess_rows_, hess_cols_, n_ - 1, p * nw_ + j);
+          hess_tf_index_[e][j] = entry(index, hess_rows_, hess_cols_, n_ - 1, variable(e, j));
     }
   }
 
@@ -501,16 +558,18 @@ class CollocationNlp final : public NlpProblem {
 
   std::shared_ptr<const Ocp> ocp_;
   DirectOptions opt_;
-  int nz_ = 0, nu_ = 0, nc_ = 0, nw_ = 0, points_ = 0, n_ = 0, m_ = 0;
-  bool hs_ = false, free_tf_ = true;
+  int nz_ = 0, nu_ = 0, nc_ = 0, nw_ = 0, points_ = 0, n_ = 0, m_ = 0, ntie_ = 0;
+  bool hs_ = false, hold_ = false, free_tf_ = true;
   double tf_fixed_ = 1.0;
   std::vector<Defect> defects_;
-  std::vector<double> weight_;
+  std::vector<Evaluation> evaluations_;
+  std::vector<double> weight_;  // per evaluation
   std::vector<int> constrained_points_;
-  std::vector<std::vector<std::pair<int, double>>> point_defects_;
+  std::vector<std::vector<std::pair<int, double>>> eval_defects_;
   std::vector<int> jac_rows_, jac_cols_, hess_rows_, hess_cols_;
   std::vector<DefectIndex> defect_index_;
-  std::vector<std::vector<int>> path_index_, hess_point_index_, hess_tf_index_;
+  std::vector<std::vector<int>> path_index_, hess_eval_index_, hess_tf_index_;
+  std::vector<std::array<int, 2>> tie_jac_index_;
   std::vector<int> hess_terminal_index_;
   // The 2x2 principal minors of P, P_ii P_jj - P_ij^2 >= 0, at every node: a
   // necessary condition of P >= 0 that every exact P meets. The trapezoid's P
@@ -530,6 +589,13 @@ class CollocationNlp final : public NlpProblem {
 };
 
 }  // namespace
+
+std::optional<Scheme> scheme_from_name(const std::string& name) {
+  if (name == "trapezoidal") return Scheme::trapezoidal;
+  if (name == "hermite-simpson") return Scheme::hermite_simpson;
+  if (name == "trapezoidal-hold") return Scheme::trapezoidal_hold;
+  return std::nullopt;
+}
 
 InitialGuess default_initial_guess(std::shared_ptr<const Ocp> ocp, int points) {
   const ProblemData& d = ocp->data();
@@ -611,7 +677,10 @@ DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOpt
   const int stride = nlp.hermite_simpson() ? 2 : 1;
   DirectSolution sol;
   sol.method = "direct";
-  sol.scheme = nlp.hermite_simpson() ? "hermite-simpson" : "trapezoidal";
+  sol.scheme = nlp.hermite_simpson() ? "hermite-simpson"
+               : nlp.hold()          ? "trapezoidal-hold"
+                                     : "trapezoidal";
+  if (nlp.hold()) sol.control_interpolation = Interpolation::piecewise_constant;
   sol.tf = nlp.tf(r.x.data());
   sol.summary = r.summary;
   sol.nlp = r.point();
@@ -627,7 +696,15 @@ DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOpt
     sol.z.col(k) = zp.col(stride * k);
     sol.u.col(k) = upts.col(stride * k);
   }
-  sol.cost = cost_split(*ocp, sol.tf, zp, upts, nlp.weights());
+  {
+    const auto& ev = nlp.evaluations();
+    Eigen::MatrixXd ze(nz, ev.size()), ue(nu, ev.size());
+    for (std::size_t e = 0; e < ev.size(); ++e) {
+      ze.col(e) = zp.col(ev[e].z_point);
+      ue.col(e) = upts.col(ev[e].u_point);
+    }
+    sol.cost = cost_split(*ocp, sol.tf, ze, ue, nlp.weights());
+  }
 
   // Costate: the multiplier of interval k's (Simpson) defect estimates lambda at
   // its midpoint; nodes take the mean of their neighbours, the ends a linear

@@ -3,11 +3,11 @@
 // transcription): N nodes on normalised time s in [0, 1] with t = s tf, tf a
 // decision variable when free; trapezoidal or separated Hermite–Simpson
 // defects; exact sparse constraint Jacobians and Lagrangian Hessians by AD;
-// IPOPT. Costate estimates come from the defect multipliers: with defects
-// written z_{k+1} - z_k - (h/2)(F_k + F_{k+1}) and IPOPT's Lagrangian
-// f + lambda.g, the multipliers obey the discrete form of
-// lambda' = l_z - F_z^T lambda, lambda(tf) = -Phi_z: the costate of the
-// maximum-form Hamiltonian H = lambda.F - l of DESIGN.md §1, without rescaling.
+// IPOPT; optionally the trapezoid with piecewise-constant controls. Costate estimates come from the
+// defect multipliers: with defects written z_{k+1} - z_k - (h/2)(F_k + F_{k+1}) and IPOPT's
+// Lagrangian f + lambda.g, the multipliers obey the discrete form of lambda' = l_z - F_z^T lambda,
+// lambda(tf) = -Phi_z: the costate of the maximum-form Hamiltonian H = lambda.F - l of DESIGN.md
+// §1, without rescaling.
 #include <memory>
 #include <optional>
 #include <string>
@@ -19,7 +19,17 @@
 
 namespace statlin {
 
-enum class Scheme { trapezoidal, hermite_simpson };
+// trapezoidal_hold: the trapezoid with the control held constant on each
+// interval (zero-order hold), z_{k+1} - z_k - (h/2)(F(z_k, u_k) + F(z_{k+1}, u_k)).
+// Its solutions are exactly the controls CVODES re-integrates and the Monte
+// Carlo applies; with node-wise controls a single node can take a control
+// its neighbours do not, which the trapezoid averages like a relaxed
+// (chattering) control that no re-integration reproduces (Problem 7).
+enum class Scheme { trapezoidal, hermite_simpson, trapezoidal_hold };
+
+// "trapezoidal" | "hermite-simpson" | "trapezoidal-hold"; nullopt otherwise.
+std::optional<Scheme> scheme_from_name(const std::string& name);
+inline constexpr const char* kSchemeNames = "trapezoidal | hermite-simpson | trapezoidal-hold";
 
 struct DirectOptions {
   int nodes = 150;

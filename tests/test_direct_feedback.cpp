@@ -81,11 +81,12 @@ TEST(DirectFeedback, ChanceConstrainedProblemConvergesWithEveryConstraintMet) {
             0.05 * scale);
 }
 
-// The whole NLP (defects, chance constraints, covariance minors; objective)
-// against central differences: the Jacobian of g, and the Hessian of the
-// Lagrangian sigma f + lambda.g as differences of its AD gradient.
+// The whole NLP (defects, chance constraints, covariance minors; objective),
+// for each scheme, against central differences: the objective gradient, the Jacobian of g, and the
+// Hessian of the Lagrangian sigma f + lambda.g as differences of its AD gradient.
 TEST(DirectFeedback, CollocationNlpDerivativesMatchFiniteDifferences) {
-  for (const Scheme scheme : {Scheme::trapezoidal, Scheme::hermite_simpson}) {
+  for (const Scheme scheme :
+       {Scheme::trapezoidal, Scheme::hermite_simpson, Scheme::trapezoidal_hold}) {
     const ProblemInstance p = load_problem("powered_descent_chance", kReading);
     DirectOptions o;
     o.nodes = 4;
@@ -130,8 +131,9 @@ TEST(DirectFeedback, CollocationNlpDerivativesMatchFiniteDifferences) {
       H(hr[e], hc[e]) += hv[e];
       if (hr[e] != hc[e]) H(hc[e], hr[e]) += hv[e];
     }
-    double worst_j = 0.0, worst_h = 0.0;
-    Eigen::VectorXd gp(m), gm(m);
+    double worst_j = 0.0, worst_h = 0.0, worst_f = 0.0;
+    Eigen::VectorXd gp(m), gm(m), grad(n);
+    nlp->objective_gradient(x.data(), grad.data());
     for (int j = 0; j < n; ++j) {
       const double h = 1e-6 * std::max(1.0, std::abs(x(j)));
       Eigen::VectorXd xp = x, xm = x;
@@ -142,6 +144,10 @@ TEST(DirectFeedback, CollocationNlpDerivativesMatchFiniteDifferences) {
       // Errors in units of the difference quotient's rounding floor plus a
       // relative part: the constraints reach 1e5 (P_yy P_mumu), so a plain
       // relative measure would test the rounding, not the derivative.
+      const double fp = nlp->objective(xp.data()), fm = nlp->objective(xm.data());
+      worst_f =
+          std::max(worst_f, std::abs((fp - fm) / (2 * h) - grad(j)) /
+                                (1e-12 * (1.0 + std::abs(fp)) / h + 1e-6 * std::abs(grad(j))));
       const Eigen::VectorXd dg = (gp - gm) / (2 * h);
       for (int i = 0; i < m; ++i) {
         const double floor = 1e-12 * (1.0 + std::abs(gp(i))) / h;
@@ -154,6 +160,7 @@ TEST(DirectFeedback, CollocationNlpDerivativesMatchFiniteDifferences) {
         worst_h = std::max(worst_h, std::abs(dl(i) - H(i, j)) / (floor + 1e-5 * std::abs(H(i, j))));
       }
     }
+    EXPECT_LE(worst_f, 1.0) << "objective gradient";
     EXPECT_LE(worst_j, 1.0) << "constraint Jacobian";
     EXPECT_LE(worst_h, 1.0) << "Lagrangian Hessian";
   }

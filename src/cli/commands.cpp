@@ -169,7 +169,7 @@ Action add_simulate_command(CLI::App& app) {
 
 Action add_solve_command(CLI::App& app) {
   struct Args {
-    std::string config, method = "direct", scheme = "trapezoidal", init, out;
+    std::string config, method = "direct", scheme, init, out;
     int nodes = 0, max_iter = 3000, print_level = 0, arcs = 1;
     double max_wall = 600.0, tol = 1e-8;
     bool lbfgs = false, no_scaling = false;
@@ -184,7 +184,9 @@ Action add_solve_command(CLI::App& app) {
       "(CVODES + IPOPT) | single-shooting (CVODES + NLopt SLSQP)");
   cmd->add_option("--nodes", a->nodes,
                   "grid nodes (default: the config's `nodes`; 41 for shooting)");
-  cmd->add_option("--scheme", a->scheme, "trapezoidal | hermite-simpson");
+  cmd->add_option(
+      "--scheme", a->scheme,
+      std::string(kSchemeNames) + " (default: the config's `scheme`, else trapezoidal)");
   cmd->add_option("--arcs", a->arcs, "indirect: shooting arcs K (1: single shooting)");
   cmd->add_option("--init", a->init, "start from a solution.json");
   cmd->add_option("--max-iter", a->max_iter, "NLP iteration limit");
@@ -214,12 +216,7 @@ Action add_solve_command(CLI::App& app) {
                     : (shooting || indirect) ? 41
                                              : static_cast<int>(problem.config.integer("nodes"));
     if (options.nodes < 3) throw InputError("--nodes must be at least 3");
-    if (a->scheme == "trapezoidal")
-      options.scheme = Scheme::trapezoidal;
-    else if (a->scheme == "hermite-simpson")
-      options.scheme = Scheme::hermite_simpson;
-    else
-      throw InputError("--scheme must be trapezoidal or hermite-simpson");
+    options.scheme = collocation_scheme(problem.config, a->scheme);
     if (a->max_iter < 0 || !(a->max_wall > 0) || !(a->tol > 0))
       throw InputError("--max-iter, --max-wall and --tol must be positive");
     options.ipopt.max_iter = a->max_iter;

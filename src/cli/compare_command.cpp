@@ -73,6 +73,7 @@ Action add_compare_command(CLI::App& app) {
     DirectOptions d;
     d.nodes = a->nodes > 0 ? a->nodes : static_cast<int>(problem.config.integer("nodes"));
     if (d.nodes < 3) throw InputError("--nodes must be at least 3");
+    d.scheme = collocation_scheme(problem.config, "");
     d.ipopt.max_wall_s = a->max_wall;
     const std::filesystem::path dir(a->out);
     ensure_directory(a->out);

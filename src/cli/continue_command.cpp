@@ -33,7 +33,7 @@ namespace {
 
 struct ContinueArgs {
   std::string config, param, method = "indirect", init, out, resume;
-  std::string predictor = "auto", steps = "auto", scheme = "trapezoidal";
+  std::string predictor = "auto", steps = "auto", scheme;
   double from = std::nan(""), to = std::nan("");
   int max_steps = 200, nodes = 0, arcs = 1;
   double first_step = 0, min_step = 0, max_step = 0, max_wall = 3600;
@@ -100,7 +100,7 @@ Action add_continue_command(CLI::App& app) {
   cmd->add_option("--nodes", a->nodes,
                   "direct: grid nodes (default: the config's; 41 to start "
                   "the indirect method)");
-  cmd->add_option("--scheme", a->scheme, "direct: trapezoidal | hermite-simpson");
+  cmd->add_option("--scheme", a->scheme, std::string("direct: ") + kSchemeNames);
   cmd->add_option("--arcs", a->arcs, "indirect: shooting arcs");
   cmd->add_option("--mc-samples", a->mc_samples,
                   "Monte Carlo samples on every accepted step (0: none)");
@@ -206,10 +206,7 @@ Action add_continue_command(CLI::App& app) {
     o.indirect.shooting.arcs = args.arcs;
     o.direct.nodes = args.nodes > 0 ? args.nodes : static_cast<int>(base.config.integer("nodes"));
     if (o.direct.nodes < 3) throw InputError("--nodes must be at least 3");
-    if (args.scheme == "hermite-simpson")
-      o.direct.scheme = Scheme::hermite_simpson;
-    else if (args.scheme != "trapezoidal")
-      throw InputError("--scheme must be trapezoidal or hermite-simpson");
+    o.direct.scheme = collocation_scheme(base.config, args.scheme);
     MonteCarloOptions mco;
     if (args.mc_samples < 0 || args.mc_seed < 0)
       throw InputError("--mc-samples and --mc-seed must not be negative");

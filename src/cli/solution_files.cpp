@@ -40,6 +40,17 @@ nlohmann::json indirect_block(std::shared_ptr<const Ocp> ocp, const IndirectSolu
           {"maximum_condition", maximum}};
 }
 
+Scheme collocation_scheme(const Config& config, const std::string& flag) {
+  if (!flag.empty()) {
+    if (const auto scheme = scheme_from_name(flag)) return *scheme;
+    throw InputError(std::string("--scheme must be ") + kSchemeNames);
+  }
+  if (!config.has("scheme")) return Scheme::trapezoidal;
+  const std::string name = config.string("scheme");
+  if (const auto scheme = scheme_from_name(name)) return *scheme;
+  throw InputError("scheme: '" + name + "' is not " + kSchemeNames);
+}
+
 InitialGuess start_guess(const StoredSolution& stored, const std::string& problem, const Ocp& ocp,
                          const std::string& path) {
   if (stored.problem != problem)

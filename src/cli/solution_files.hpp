@@ -26,6 +26,12 @@ nlohmann::json indirect_block(std::shared_ptr<const Ocp> ocp, const IndirectSolu
 InitialGuess start_guess(const StoredSolution& stored, const std::string& problem, const Ocp& ocp,
                          const std::string& path);
 
+// The collocation scheme: `flag` (--scheme) when given, else the config's
+// `scheme` key when the problem declares one (the feedback problems hold the
+// control on each interval), else the trapezoid. InputError naming the flag or
+// the key for an unknown name.
+Scheme collocation_scheme(const Config& config, const std::string& flag);
+
 // Where the indirect method starts from a stored solution (u: its controls in
 // the solver's form): costate0, tf and the trajectory, and the shooting
 // unknowns themselves when the file is an indirect solution with `arcs` arcs.

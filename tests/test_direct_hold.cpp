@@ -1,0 +1,146 @@
+// The trapezoid with the control held on each interval (Scheme::trapezoidal_hold):
+// its solutions are the piecewise-constant controls that CVODES re-integrates
+// and the Monte Carlo applies, so its states agree with the re-integration to
+// the scheme's order, and on the feedback problems (where node-wise controls
+// chatter between the branches of the thrust angle and the re-integrated mean
+// misses the target by ~100 m at 150 nodes) the SL of the solution agrees with
+// Monte Carlo on the true SDE.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "cli_run.hpp"
+#include "direct/collocation.hpp"
+#include "direct/solution_output.hpp"
+#include "double_integrator.hpp"
+#include "registry.hpp"
+
+namespace statlin {
+namespace {
+
+using testing::read_text;
+using testing::run_statlin;
+using testing::TempDir;
+
+DirectSolution solve_hold(const ProblemInstance& p, int nodes,
+                          const DirectSolution* start = nullptr) {
+  DirectOptions o;
+  o.nodes = nodes;
+  o.scheme = Scheme::trapezoidal_hold;
+  if (start == nullptr) return solve_collocation(p.ocp, o);
+  InitialGuess g;
+  g.s = start->s;
+  g.z = start->z;
+  g.u = start->u;
+  g.tf = start->tf;
+  return solve_collocation(p.ocp, o, &g);
+}
+
+// x'' = u with u constant on an interval: the trapezoid integrates v' = u and
+// x' = v (linear in t) exactly, so the NLP states are the re-integrated ones.
+TEST(TrapezoidalHold, IsExactForPiecewiseConstantControlsOnTheDoubleIntegrator) {
+  const auto p = load_problem("double_integrator", {});
+  const DirectSolution sol = solve_hold(p, 21);
+  ASSERT_TRUE(sol.summary.converged) << sol.summary.report();
+  EXPECT_EQ(sol.scheme, "trapezoidal-hold");
+  EXPECT_EQ(sol.control_interpolation, Interpolation::piecewise_constant);
+  // The last node repeats the last interval's control.
+  EXPECT_EQ(sol.u(0, 20), sol.u(0, 19));
+  const SolutionChecks c = check_solution(p.ocp, sol);
+  ASSERT_TRUE(c.reintegration_error.empty()) << c.reintegration_error;
+  EXPECT_LT(c.max_state_gap, 1e-8);
+  // The discrete problem is an LQ problem with its own closed form: minimise
+  // sum h u_k^2 / 2 subject to sum h u_k = 0 and sum h u_k (1 - c_k) = 1
+  // (c_k the interval midpoints), so u_k = alpha + beta c_k with
+  // beta = -1 / sum h (c_k - 1/2)^2, alpha = -beta / 2 (-> 6 - 12 t as h -> 0).
+  const int K = 20;
+  const double h = 1.0 / K;
+  double S = 0.0;
+  for (int k = 0; k < K; ++k) S += h * std::pow((k + 0.5) * h - 0.5, 2);
+  const double beta = -1.0 / S, alpha = -beta / 2;
+  double cost = 0.0;
+  for (int k = 0; k < K; ++k) {
+    const double u = alpha + beta * (k + 0.5) * h;
+    EXPECT_NEAR(sol.u(0, k), u, 1e-8) << "interval " << k;
+    cost += h * u * u / 2;
+  }
+  EXPECT_NEAR(sol.cost.total, cost, 1e-8);
+  EXPECT_GT(cost, 6.0);  // above the continuous optimum int (6 - 12 t)^2 / 2
+}
+
+// Costates from the defect multipliers keep the indirect convention (DESIGN.md
+// §1) and converge to the analytic ones.
+TEST(TrapezoidalHold, CostateConvergesOnTheDoubleIntegrator) {
+  const auto p = load_problem("double_integrator", {});
+  const DoubleIntegrator model(p.config);
+  const auto exact = model.analytic_solution(1.0);
+  std::vector<double> errors;
+  for (int nodes : {11, 21, 41}) {
+    const DirectSolution sol = solve_hold(p, nodes);
+    ASSERT_TRUE(sol.summary.converged);
+    double e = 0.0;
+    for (std::size_t k = 0; k < sol.s.size(); ++k)
+      e = std::max(e, (sol.costate.col(k) - exact.costate(sol.s[k])).cwiseAbs().maxCoeff());
+    errors.push_back(e);
+  }
+  for (std::size_t i = 1; i < errors.size(); ++i) {
+    const double rate = std::log2(errors[i - 1] / errors[i]);
+    RecordProperty("costate_rate_" + std::to_string(i), std::to_string(rate));
+    EXPECT_GT(rate, 1.8) << errors[i - 1] << " -> " << errors[i];  // observed 2.0
+  }
+  EXPECT_LT(errors.back(), 0.01 * 12.0);
+}
+
+// Problem 7 (default reading): the gap between the NLP's final mean and the
+// re-integration of its control falls at second order when N doubles.
+TEST(TrapezoidalHold, SaturatedFeedbackReintegratesAtSecondOrder) {
+  const auto p = load_problem("powered_descent_saturated", {});
+  const DirectSolution coarse = solve_hold(p, 20);
+  ASSERT_TRUE(coarse.summary.converged) << coarse.summary.report();
+  const DirectSolution fine = solve_hold(p, 39, &coarse);  // h halved
+  ASSERT_TRUE(fine.summary.converged) << fine.summary.report();
+  const int nx = p.ocp->nx();
+  const auto gap = [&](const DirectSolution& s) {
+    const SolutionChecks c = check_solution(p.ocp, s);
+    EXPECT_TRUE(c.reintegration_error.empty()) << c.reintegration_error;
+    return c.final_mean_gap.head(nx - 1).cwiseAbs().maxCoeff();  // y, z, vy, vz
+  };
+  const double g1 = gap(coarse), g2 = gap(fine);
+  RecordProperty("final_mean_gap_20", std::to_string(g1));
+  RecordProperty("final_mean_gap_39", std::to_string(g2));
+  EXPECT_LT(g1, 2.0);  // metres: the target is met by the re-integration too
+  EXPECT_GT(g1 / g2, 3.0) << g1 << " -> " << g2;
+  for (const auto& t : p.ocp->data().target)
+    EXPECT_LE(std::abs(fine.z(t.index, fine.z.cols() - 1) - t.value), 1e-6);
+}
+
+// Problem 8 through the command line (whose default scheme for it is the hold):
+// the chance constraints at every node, the SL of the solution against 4000
+// Monte Carlo samples of the true SDE with the exact saturation.
+TEST(TrapezoidalHold, ChanceConstrainedSolutionAgreesWithMonteCarlo) {
+  TempDir dir;
+  const auto solve =
+      run_statlin({"solve", "powered_descent_chance", "--nodes", "20", "--out", dir / "sol"}, dir);
+  ASSERT_EQ(solve.code, 0) << solve.err;
+  const auto sol = nlohmann::json::parse(read_text(dir / "sol/solution.json"));
+  EXPECT_EQ(sol["scheme"], "trapezoidal-hold");
+  EXPECT_EQ(sol["control_interpolation"], "piecewise-constant");
+  const auto mc = run_statlin(
+      {"mc", dir / "sol/solution.json", "--samples", "4000", "--seed", "7", "--out", dir / "mc"},
+      dir);
+  ASSERT_EQ(mc.code, 0) << mc.err;
+  const auto m = nlohmann::json::parse(read_text(dir / "mc/mc.json"));
+  for (int i = 0; i < 4; ++i) {
+    const double nlp = sol["final_std"][i], sl = m["sl_final_std"][i];
+    const double mc_std = m["final_std"][i], ci = m["final_std_ci"][i];
+    // The SL moments of the applied law against the samples: a 95% half-width
+    // times 2 (a 1e-4 chance of a false alarm per component).
+    EXPECT_LE(std::abs(mc_std - sl), 2.0 * ci) << "state " << i;
+    // The NLP's moments against the re-integrated ones: the discretisation at 20 nodes.
+    EXPECT_LE(std::abs(nlp - sl), 0.05 * sl) << "state " << i;
+  }
+}
+
+}  // namespace
+}  // namespace statlin
