@@ -43,7 +43,15 @@ PROBLEMS = [  # (key, built-in problem, paper label, paper tf, paper final std (
     ("chance", "powered_descent_chance", "Problem 8 (chance, p = 0.99)", 34.4, (5.2, 5.8, 0.5, 0.5)),
     ("saturated", "powered_descent_saturated", "Problem 7 (saturated, eps = 0.02)", 34.7,
      (4.7, 4.7, 0.4, 0.7)),
+    ("open_loop_uz_free", "powered_descent_open_loop", "Problem 5, u_z free", 26.4,
+     (29.7, 58.6, 1.3, 5.2)),
 ]
+# Overrides of a key's built-in config. Problem 5's default reading forbids
+# downward thrust (u_z >= 0); where the costate asks for it the maximising
+# thrust direction has a kink, and the shooting Newton does not converge
+# through it. Without the sign constraint (the mass-variance reading alone)
+# the indirect method converges, and direct and indirect are compared there.
+OVERRIDES = {"open_loop_uz_free": ["thrust_up_only=false"]}
 FIGURE = {"open_loop": "fig2_open_loop.png", "chance": "fig3_chance.png",
           "saturated": "fig4_saturated.png"}
 STATES = ("y", "z", "vy", "vz")
@@ -55,7 +63,7 @@ def settings(reduced):
                     sigma_to=20.0, path_mc=100, indirect_wall=30, ms_wall=30,
                     alt_nodes=15)
     return dict(nodes=150, coarse_nodes=40, ms_intervals=40, mc=1000, mc_big=100000, paths=100, path_nodes=40,
-                sigma_to=100.0, path_mc=1000, indirect_wall=120, ms_wall=300, alt_nodes=40)
+                sigma_to=100.0, path_mc=1000, indirect_wall=30, ms_wall=300, alt_nodes=40)
 
 
 def run(args, log):
@@ -87,21 +95,21 @@ def problem_pipeline(key, problem, out, s, log):
     d = os.path.join(out, "runs", key)
     os.makedirs(d, exist_ok=True)
     rows, times = [], []
+    sets = [x for o in OVERRIDES.get(key, []) for x in ("--set", o)]
 
     def solve(method, extra, sub):
-        code, wall = run(["solve", problem, "--method", method] + extra + ["--out",
-                                                                          os.path.join(d, sub)],
-                         log)
+        code, wall = run(["solve", problem, "--method", method] + extra + sets +
+                         ["--out", os.path.join(d, sub)], log)
         times.append((key, method, "solve", wall))
         path = os.path.join(d, sub, "solution.json")
         return load(path) if os.path.exists(path) else None
 
     # Mesh refinement: a solve on a coarse grid initialises the paper's grid.
-    # Cold at 150 nodes IPOPT finds worse local minima of the feedback problems
-    # (Problem 8: cost 7.48e4 after 2074 iterations, 518 s; from 40 nodes: 4.79e4
-    # after 136 iterations, 34 s in all).
+    # Cold at 150 nodes IPOPT found worse local minima of the feedback problems
+    # (with node-wise controls, Problem 8: cost 7.48e4 after 2074 iterations,
+    # 518 s; from 40 nodes: 4.79e4 after 136 iterations, 34 s in all).
     coarse = []
-    if s["coarse_nodes"] and key != "open_loop":
+    if s["coarse_nodes"] and not key.startswith("open_loop"):
         solve("direct", ["--nodes", s["coarse_nodes"]], "direct-coarse")
         coarse = ["--init", os.path.join(d, "direct-coarse", "solution.json")]
     direct = solve("direct", ["--nodes", s["nodes"]] + coarse, "direct")
@@ -109,16 +117,22 @@ def problem_pipeline(key, problem, out, s, log):
     # Multiple shooting and the indirect method on the open-loop problem only:
     # on the feedback problems an IPOPT iteration of multiple shooting costs
     # about 1 s at 10 intervals (30 states x 10 controls of sensitivities), and
-    # the indirect method does not converge there yet (README, issue notes).
+    # the indirect method does not converge there (README, issue notes).
+    init = ["--init", os.path.join(d, "direct", "solution.json")]
     if key == "open_loop":
-        init = ["--init", os.path.join(d, "direct", "solution.json")]
         methods.append(("multiple shooting", solve(
             "multiple-shooting", ["--nodes", s["ms_intervals"] + 1, "--max-iter", 500] + init,
             "ms"), "ms"))
-        methods.append(("indirect", solve("indirect", init, "indirect"), "indirect"))
+    if key.startswith("open_loop"):
+        methods.append(("indirect", solve("indirect", init + ["--max-wall", s["indirect_wall"]],
+                                          "indirect"), "indirect"))
     for method, sol, sub in methods:
         row = {"problem": key, "method": method, "converged": bool(sol and sol["converged"])}
-        if sol is not None:
+        # A solve that did not converge is reported as such, without its last
+        # iterate: not a result, and where a wall-time limit stops it varies.
+        if sol is not None and not row["converged"]:
+            row["termination"] = sol["summary"]["termination"]
+        elif sol is not None:
             row.update(tf=sol["tf"], final_mass=sol["final_mean"][4],
                        iterations=sol["iterations"], **{"cost_" + k: v
                                                         for k, v in sol["cost"].items()})
@@ -146,7 +160,7 @@ def problem_pipeline(key, problem, out, s, log):
                     row[label + "_max_rel_err_cov"] = m["max_rel_err_cov"]
         rows.append(row)
     # The paper's figures from the direct solution (the paper's method).
-    if direct and direct["converged"]:
+    if direct and direct["converged"] and key in FIGURE:
         fig = os.path.join(out, FIGURE[key])
         subprocess.run([PY, os.path.join(HERE, "figures.py"), "trajectories",
                         os.path.join(d, "direct"), os.path.join(d, "direct-mc1k"), "--out", fig],
@@ -431,8 +445,9 @@ def write_report(out, s, reduced, table, paths, access, alternatives, wall, time
              "is typed by hand. Machine: %s, %d cores, %s. Wall time of this run: **%.0f s**."
              % (" --reduced" if reduced else "", platform.machine(), os.cpu_count() or 1,
                 platform.platform(), wall), "",
-             "Settings: direct collocation (trapezoidal) on %d nodes as the paper (the "
-             "feedback problems initialised from a solve on %s nodes); multiple "
+             "Settings: direct collocation on %d nodes as the paper (trapezoidal; for the "
+             "feedback problems with the control held on each interval, initialised from a "
+             "solve on %s nodes); multiple "
              "shooting on %d intervals from the direct solution; indirect shooting from the "
              "direct multipliers; Monte Carlo %d samples (seed 1, Euler-Maruyama, 10000 steps, "
              "exact saturation)%s." % (s["nodes"], s["coarse_nodes"] or "-", s["ms_intervals"], s["mc"],
@@ -454,6 +469,16 @@ def write_report(out, s, reduced, table, paths, access, alternatives, wall, time
              "each at level p, as the paper writes them; squared form, p >= 0.5. The joint "
              "reading (both bounds together with probability >= p) is bounded by Bonferroni: "
              "each bound at (1 + p) / 2; measured below.",
+             "- **The control held on each interval** in the collocation of Problems 7 and 8 "
+             "(`scheme = trapezoidal-hold`): with a control per node the trapezoid lets single "
+             "nodes jump between the two branches of the thrust angle, an average that no "
+             "applied control reproduces (at 150 nodes the re-integrated mean of Problem 7 "
+             "missed the target by 144 m in z); held, NLP, re-integration and Monte Carlo agree "
+             "(the table's columns).",
+             "- **Problem 5, u_z free**: the indirect method does not converge on the default "
+             "reading, whose u_z >= 0 gives the maximising thrust direction a kink; the rows "
+             "'Problem 5, u_z free' solve the mass-variance reading alone by collocation and "
+             "by the indirect method.",
              "- **Feedback on the deviation from the mean** in the solver (commands at the mean), "
              "exported in the paper's absolute form u = (rho + Kn x)(cos, sin)(theta + Kd x); "
              "`feedback_form = absolute` solves in the absolute form.",
@@ -539,7 +564,7 @@ def main():
     rows, times = [], []
     with futures.ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:
         # The longest first: Problem 8's collocation, then Problem 7's.
-        order = ["chance", "saturated", "open_loop"]
+        order = ["chance", "saturated", "open_loop", "open_loop_uz_free"]
         jobs = {k: pool.submit(problem_pipeline, k, p, a.out, s,
                                os.path.join(a.out, "statlin-%s.log" % k))
                 for k, p, *_ in sorted(PROBLEMS, key=lambda x: order.index(x[0]))}
