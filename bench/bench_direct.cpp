@@ -26,8 +26,37 @@ void solve_direct(benchmark::State& state, const char* problem, statlin::Scheme 
   state.counters["ipopt_s"] = last.wall_s - last.function_eval_s;
 }
 
-// Problems 7 and 8 are left out: with the printed weights they do not converge
-// (README, "The paper's numbers"), and timing a failure measures nothing.
+// Problems 7 and 8 by the held trapezoid (their configs' scheme), on the
+// paper's grid from a 40-node solution of the same problem (mesh refinement,
+// as make paper does): the timed solve is the 150-node one; the 40-node
+// solve is set-up, reported as coarse_s.
+void solve_refined(benchmark::State& state, const char* problem) {
+  const auto p = statlin::load_problem(problem, {});
+  statlin::DirectOptions coarse;
+  coarse.nodes = 40;
+  coarse.scheme = statlin::Scheme::trapezoidal_hold;
+  const auto start = statlin::solve_collocation(p.ocp, coarse);
+  statlin::InitialGuess guess;
+  guess.s = start.s;
+  guess.z = start.z;
+  guess.u = start.u;
+  guess.tf = start.tf;
+  statlin::DirectOptions options = coarse;
+  options.nodes = 150;
+  statlin::NlpSummary last;
+  for (auto _ : state) {
+    const auto sol = statlin::solve_collocation(p.ocp, options, &guess);
+    benchmark::DoNotOptimize(sol.tf);
+    last = sol.summary;
+  }
+  state.counters["converged"] = last.converged && start.summary.converged ? 1 : 0;
+  state.counters["iterations"] = last.iterations;
+  state.counters["eval_s"] = last.function_eval_s;
+  state.counters["ipopt_s"] = last.wall_s - last.function_eval_s;
+  state.counters["coarse_s"] = start.summary.wall_s;
+  state.counters["coarse_iterations"] = start.summary.iterations;
+}
+
 BENCHMARK_CAPTURE(solve_direct, open_loop_trapezoidal, "powered_descent_open_loop",
                   statlin::Scheme::trapezoidal)
     ->Unit(benchmark::kSecond)
@@ -35,6 +64,14 @@ BENCHMARK_CAPTURE(solve_direct, open_loop_trapezoidal, "powered_descent_open_loo
     ->UseRealTime();
 BENCHMARK_CAPTURE(solve_direct, open_loop_hermite_simpson, "powered_descent_open_loop",
                   statlin::Scheme::hermite_simpson)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40, "powered_descent_chance")
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40, "powered_descent_saturated")
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
