@@ -308,14 +308,19 @@ ALTERNATIVES = [  # (problem, label, overrides): each against the shipped defaul
      ["feedback_form=absolute"]),
     ("powered_descent_chance", "one joint chance constraint: both bounds together with "
      "probability >= 0.99 (Bonferroni: each bound at 0.995)", ["p=0.995"]),
+    ("powered_descent_chance", "a control per node (scheme = trapezoidal)", ["scheme=trapezoidal"]),
+    ("powered_descent_saturated", "default reading (control held on each interval)", []),
+    ("powered_descent_saturated", "a control per node (scheme = trapezoidal)",
+     ["scheme=trapezoidal"]),
 ]
 
 
 def alternatives_pipeline(out, s, log):
     d = os.path.join(out, "runs", "alternatives")
     os.makedirs(d, exist_ok=True)
-    rows = ["| problem | reading | converged | tf (s) | final std y, z, vy, vz (SL) | cost |",
-            "|---|---|---|---|---|---|"]
+    rows = ["| problem | reading | converged | tf (s) | final std y, z, vy, vz (SL) | cost | "
+            "re-integration: final mean gap in y, z (m) |",
+            "|---|---|---|---|---|---|---|"]
     data = []
     for k, (problem, label, overrides) in enumerate(ALTERNATIVES):
         sd = os.path.join(d, "alt%d" % k)
@@ -327,9 +332,13 @@ def alternatives_pipeline(out, s, log):
         sol = load(p) if os.path.exists(p) else None
         ok = bool(sol and sol["converged"])
         std = ", ".join(fmt(x, 3) for x in sol["final_std"][:4]) if sol else "-"
-        rows.append("| %s | %s | %s | %s | %s | %s |" % (
+        # The NLP's final mean against CVODES integrating the same control.
+        gap = (", ".join(fmt(abs(x), 2) for x in sol["reintegration"]["final_mean_gap"][:2])
+               if ok else "-")
+        rows.append("| %s | %s | %s | %s | %s | %s | %s |" % (
             problem.replace("powered_descent_", ""), label, "yes" if ok else "no",
-            fmt(sol["tf"]) if sol else "-", std, fmt(sol["cost"]["total"]) if sol else "-"))
+            fmt(sol["tf"]) if ok else "-", std if ok else "-",
+            fmt(sol["cost"]["total"]) if ok else "-", gap))
         data.append({"problem": problem, "label": label, "converged": ok,
                      "tf": sol["tf"] if sol else None})
     text = "\n".join(rows) + "\n"
@@ -472,9 +481,8 @@ def write_report(out, s, reduced, table, paths, access, alternatives, wall, time
              "- **The control held on each interval** in the collocation of Problems 7 and 8 "
              "(`scheme = trapezoidal-hold`): with a control per node the trapezoid lets single "
              "nodes jump between the two branches of the thrust angle, an average that no "
-             "applied control reproduces (at 150 nodes the re-integrated mean of Problem 7 "
-             "missed the target by 144 m in z); held, NLP, re-integration and Monte Carlo agree "
-             "(the table's columns).",
+             "applied control reproduces (the re-integration gaps below); held, NLP, "
+             "re-integration and Monte Carlo agree (the table's columns).",
              "- **Problem 5, u_z free**: the indirect method does not converge on the default "
              "reading, whose u_z >= 0 gives the maximising thrust direction a kink; the rows "
              "'Problem 5, u_z free' solve the mass-variance reading alone by collocation and "
