@@ -29,8 +29,8 @@ void solve_direct(benchmark::State& state, const char* problem, statlin::Scheme 
 // Problems 7 and 8 by the held trapezoid (their configs' scheme), on the
 // paper's grid from a 40-node solution of the same problem (mesh refinement,
 // as make paper does): the timed solve is the 150-node one; the 40-node
-// solve is set-up, reported as coarse_s.
-void solve_refined(benchmark::State& state, const char* problem) {
+// solve is set-up, reported as coarse_s. Once more on 2 threads (DirectOptions::threads).
+void solve_refined(benchmark::State& state, const char* problem, int threads) {
   const auto p = statlin::load_problem(problem, {});
   statlin::DirectOptions coarse;
   coarse.nodes = 40;
@@ -43,6 +43,7 @@ void solve_refined(benchmark::State& state, const char* problem) {
   guess.tf = start.tf;
   statlin::DirectOptions options = coarse;
   options.nodes = 150;
+  options.threads = threads;  // the same bits for any count
   statlin::NlpSummary last;
   for (auto _ : state) {
     const auto sol = statlin::solve_collocation(p.ocp, options, &guess);
@@ -67,11 +68,15 @@ BENCHMARK_CAPTURE(solve_direct, open_loop_hermite_simpson, "powered_descent_open
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
-BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40, "powered_descent_chance")
+BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40, "powered_descent_chance", 1)
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
-BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40, "powered_descent_saturated")
+BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40, "powered_descent_saturated", 1)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40_2_threads, "powered_descent_saturated", 2)
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();

@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <map>
 #include <random>
+#include <thread>
 
 #include "core/errors.hpp"
 #include "integrators/cvodes_integrator.hpp"
@@ -16,6 +18,33 @@ namespace statlin {
 namespace {
 
 constexpr double inf = std::numeric_limits<double>::infinity();
+
+// f(e) for e in [0, n) on `threads` threads, in contiguous chunks. Each f(e)
+// writes only its own evaluation's scratch, and the callers assemble the
+// results in evaluation order afterwards, so the numbers are the same bits for
+// any thread count. An exception is rethrown from the lowest chunk that threw.
+template <class F>
+void for_each_evaluation(int n, int threads, const F& f) {
+  if (threads <= 1 || n < 2 * threads) {
+    for (int e = 0; e < n; ++e) f(e);
+    return;
+  }
+  const int chunk = (n + threads - 1) / threads;
+  std::vector<std::exception_ptr> errors(threads);
+  auto run = [&](int t) {
+    try {
+      for (int e = t * chunk; e < std::min(n, (t + 1) * chunk); ++e) f(e);
+    } catch (...) {
+      errors[t] = std::current_exception();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(run, t);
+  run(0);
+  for (auto& th : pool) th.join();
+  for (const auto& error : errors)
+    if (error) std::rethrow_exception(error);
+}
 
 // A block of nz defect rows:  sum_lin c z_p  -  tf sum_F beta F(z_e, u_e)  = 0,
 // where each right-hand side term is an evaluation e: the state of one point
@@ -117,6 +146,7 @@ class CollocationNlp final : public NlpProblem {
   bool hermite_simpson() const { return hs_; }
   bool hold() const { return hold_; }
   const std::vector<Evaluation>& evaluations() const { return evaluations_; }
+  int num_evaluations() const { return static_cast<int>(evaluations_.size()); }
   // Quadrature weights of the evaluations (sum 1).
   const std::vector<double>& weights() const { return weight_; }
   int num_defect_rows() const { return static_cast<int>(defects_.size()) * nz_; }
@@ -184,11 +214,11 @@ class CollocationNlp final : public NlpProblem {
 
   void constraints(const double* x, double* g) override {
     const double T = tf(x);
-    for (std::size_t e = 0; e < evaluations_.size(); ++e) {
-      if (eval_defects_[e].empty()) continue;
+    for_each_evaluation(num_evaluations(), opt_.threads, [&](int e) {
+      if (eval_defects_[e].empty()) return;
       scratch_[e].F.resize(nz_);
       ocp_->rhs(ze(x, e), ue(x, e), scratch_[e].F.data());
-    }
+    });
     for (int d = 0; d < static_cast<int>(defects_.size()); ++d) {
       Eigen::Map<Eigen::VectorXd> gd(g + d * nz_, nz_);
       gd.setZero();
@@ -219,14 +249,14 @@ class CollocationNlp final : public NlpProblem {
   void jacobian_values(const double* x, double* values) override {
     const double T = tf(x);
     std::fill(values, values + jac_rows_.size(), 0.0);
-    for (std::size_t e = 0; e < evaluations_.size(); ++e) {
-      if (eval_defects_[e].empty()) continue;
+    for_each_evaluation(num_evaluations(), opt_.threads, [&](int e) {
+      if (eval_defects_[e].empty()) return;
       auto& s = scratch_[e];
       s.F.resize(nz_);
       s.Fz.resize(nz_, nz_);
       s.Fu.resize(nz_, nu_);
       ocp_->rhs_derivatives(ze(x, e), ue(x, e), s.F.data(), s.Fz.data(), s.Fu.data());
-    }
+    });
     for (int d = 0; d < static_cast<int>(defects_.size()); ++d) {
       const auto& idx = defect_index_[d];
       for (std::size_t t = 0; t < defects_[d].linear.size(); ++t) {
@@ -282,37 +312,48 @@ class CollocationNlp final : public NlpProblem {
                       double* values) override {
     const double T = tf(x);
     std::fill(values, values + hess_rows_.size(), 0.0);
-    Eigen::MatrixXd H(nw_, nw_);
-    Eigen::VectorXd mu(nz_), F(nz_), lz(nz_), lu(nu_);
-    Eigen::MatrixXd Fz(nz_, nz_), Fu(nz_, nu_);
-    std::vector<double> rho(std::max(nc_, 1), 0.0);
     const double* lambda_c = lambda + num_defect_rows();
     std::vector<int> constraint_slot(points_, -1);
     for (std::size_t q = 0; q < constrained_points_.size(); ++q)
       constraint_slot[constrained_points_[q]] = static_cast<int>(q);
-    for (int e = 0; e < static_cast<int>(evaluations_.size()); ++e) {
+    // Each evaluation's second derivatives into its scratch (in parallel), then
+    // added into the Hessian in evaluation order.
+    for_each_evaluation(num_evaluations(), opt_.threads, [&](int e) {
       // The evaluation's Lagrangian tf (sigma w_e l + mu_tilde . F) + rho . c,
       // mu_tilde = -sum beta nu_d; the path constraints sit on the evaluations
       // of a point with its own control (e < points_).
-      mu.setZero();
+      auto& s = scratch_[e];
+      const int q = e < points_ ? constraint_slot[e] : -1;
+      s.hessian_used = !(eval_defects_[e].empty() && weight_[e] == 0.0 && q < 0);
+      if (!s.hessian_used) return;
+      Eigen::VectorXd mu = Eigen::VectorXd::Zero(nz_);
       for (auto [d, beta] : eval_defects_[e])
         mu -= beta * Eigen::Map<const Eigen::VectorXd>(lambda + d * nz_, nz_);
-      const int q = e < points_ ? constraint_slot[e] : -1;
+      std::vector<double> rho(std::max(nc_, 1), 0.0);
       for (int i = 0; i < nc_; ++i) rho[i] = q >= 0 ? lambda_c[q * nc_ + i] : 0.0;
-      if (eval_defects_[e].empty() && weight_[e] == 0.0 && q < 0) continue;
       const Eigen::VectorXd tmu = T * mu;
+      s.H.resize(nw_, nw_);
       ocp_->node_hessian(ze(x, e), ue(x, e), sigma * T * weight_[e], tmu.data(),
-                         nc_ > 0 ? rho.data() : nullptr, H.data());
-      const auto& block = hess_eval_index_[e];
-      for (int c = 0; c < nw_; ++c)
-        for (int r = c; r < nw_; ++r) add(values, block[r + c * nw_], H(r, c));
-      if (free_tf_ && (weight_[e] != 0.0 || !eval_defects_[e].empty())) {
+                         nc_ > 0 ? rho.data() : nullptr, s.H.data());
+      s.tf_used = free_tf_ && (weight_[e] != 0.0 || !eval_defects_[e].empty());
+      if (s.tf_used) {
+        Eigen::VectorXd F(nz_), lz(nz_), lu(nu_);
+        Eigen::MatrixXd Fz(nz_, nz_), Fu(nz_, nu_);
         ocp_->rhs_derivatives(ze(x, e), ue(x, e), F.data(), Fz.data(), Fu.data());
         ocp_->running_cost_gradient(ze(x, e), ue(x, e), lz.data(), lu.data());
-        const Eigen::VectorXd gz = sigma * weight_[e] * lz + Fz.transpose() * mu;
-        const Eigen::VectorXd gu = sigma * weight_[e] * lu + Fu.transpose() * mu;
-        for (int j = 0; j < nz_; ++j) values[hess_tf_index_[e][j]] += gz(j);
-        for (int j = 0; j < nu_; ++j) values[hess_tf_index_[e][nz_ + j]] += gu(j);
+        s.gz = sigma * weight_[e] * lz + Fz.transpose() * mu;
+        s.gu = sigma * weight_[e] * lu + Fu.transpose() * mu;
+      }
+    });
+    for (int e = 0; e < num_evaluations(); ++e) {
+      const auto& s = scratch_[e];
+      if (!s.hessian_used) continue;
+      const auto& block = hess_eval_index_[e];
+      for (int c = 0; c < nw_; ++c)
+        for (int r = c; r < nw_; ++r) add(values, block[r + c * nw_], s.H(r, c));
+      if (s.tf_used) {
+        for (int j = 0; j < nz_; ++j) values[hess_tf_index_[e][j]] += s.gz(j);
+        for (int j = 0; j < nu_; ++j) values[hess_tf_index_[e][nz_ + j]] += s.gu(j);
       }
     }
     const double* lambda_m = lambda + first_minor_row();
@@ -554,6 +595,9 @@ class CollocationNlp final : public NlpProblem {
   struct PointScratch {
     Eigen::VectorXd F;
     Eigen::MatrixXd Fz, Fu;
+    Eigen::MatrixXd H;       // node Hessian of the evaluation's Lagrangian
+    Eigen::VectorXd gz, gu;  // its derivative in tf
+    bool hessian_used = false, tf_used = false;
   };
 
   std::shared_ptr<const Ocp> ocp_;

@@ -43,6 +43,9 @@ struct DirectOptions {
   bool staged_start = true;
   // Moment systems: P_ii P_jj - P_ij^2 >= 0 at every node (see collocation.cpp).
   bool covariance_minors = true;
+  // Threads evaluating the NLP's functions and derivatives at the collocation
+  // points; the results are the same bits for any count.
+  int threads = 1;
   // A primal-dual start for IPOPT (a solution on the same grid of a nearby
   // problem, e.g. the previous continuation step); ignored when its size differs.
   std::optional<NlpPoint> warm_start;

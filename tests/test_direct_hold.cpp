@@ -144,3 +144,27 @@ TEST(TrapezoidalHold, ChanceConstrainedSolutionAgreesWithMonteCarlo) {
 
 }  // namespace
 }  // namespace statlin
+
+namespace statlin {
+namespace {
+
+// The collocation's evaluations on several threads are assembled in order:
+// the same bits as on one (uneven chunks with 3 threads).
+TEST(TrapezoidalHold, ThreadsGiveTheSameBits) {
+  const auto p = load_problem("powered_descent_chance", {});
+  DirectOptions o;
+  o.nodes = 12;
+  o.scheme = Scheme::trapezoidal_hold;
+  o.ipopt.max_iter = 60;  // converged or not, the iterates must coincide
+  const DirectSolution one = solve_collocation(p.ocp, o);
+  o.threads = 3;
+  const DirectSolution three = solve_collocation(p.ocp, o);
+  EXPECT_EQ(one.summary.iterations, three.summary.iterations);
+  EXPECT_EQ(one.tf, three.tf);
+  EXPECT_EQ((one.z - three.z).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((one.u - three.u).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((one.costate - three.costate).cwiseAbs().maxCoeff(), 0.0);
+}
+
+}  // namespace
+}  // namespace statlin

@@ -170,7 +170,7 @@ Action add_simulate_command(CLI::App& app) {
 Action add_solve_command(CLI::App& app) {
   struct Args {
     std::string config, method = "direct", scheme, init, out;
-    int nodes = 0, max_iter = 3000, print_level = 0, arcs = 1;
+    int nodes = 0, max_iter = 3000, print_level = 0, arcs = 1, threads = 1;
     double max_wall = 600.0, tol = 1e-8;
     bool lbfgs = false, no_scaling = false;
     std::vector<std::string> overrides;
@@ -191,6 +191,8 @@ Action add_solve_command(CLI::App& app) {
   cmd->add_option("--init", a->init, "start from a solution.json");
   cmd->add_option("--max-iter", a->max_iter, "NLP iteration limit");
   cmd->add_option("--max-wall", a->max_wall, "NLP time limit in seconds");
+  cmd->add_option("--threads", a->threads,
+                  "collocation: threads evaluating the NLP (the same numbers for any count)");
   cmd->add_option("--tol", a->tol, "NLP tolerance");
   cmd->add_flag("--lbfgs", a->lbfgs,
                 "L-BFGS Hessian approximation instead of the exact AD Hessian");
@@ -217,6 +219,8 @@ Action add_solve_command(CLI::App& app) {
                                              : static_cast<int>(problem.config.integer("nodes"));
     if (options.nodes < 3) throw InputError("--nodes must be at least 3");
     options.scheme = collocation_scheme(problem.config, a->scheme);
+    if (a->threads < 1) throw InputError("--threads must be at least 1");
+    options.threads = a->threads;
     if (a->max_iter < 0 || !(a->max_wall > 0) || !(a->tol > 0))
       throw InputError("--max-iter, --max-wall and --tol must be positive");
     options.ipopt.max_iter = a->max_iter;
