@@ -36,11 +36,7 @@ void solve_refined(benchmark::State& state, const char* problem, int threads) {
   coarse.nodes = 40;
   coarse.scheme = statlin::Scheme::trapezoidal_hold;
   const auto start = statlin::solve_collocation(p.ocp, coarse);
-  statlin::InitialGuess guess;
-  guess.s = start.s;
-  guess.z = start.z;
-  guess.u = start.u;
-  guess.tf = start.tf;
+  const statlin::InitialGuess guess = statlin::initial_guess_from(start);
   statlin::DirectOptions options = coarse;
   options.nodes = 150;
   options.threads = threads;  // the same bits for any count

@@ -144,11 +144,7 @@ Correction correct_direct(const OcpAt& ocp_at, double theta, const Eigen::Vector
   DirectOptions o = options;
   o.warm_start = last.solution.nlp;
   if (prediction.size() == last.solution.nlp.x.size()) o.warm_start->x = prediction;
-  InitialGuess g;
-  g.s = last.solution.s;
-  g.z = last.solution.z;
-  g.u = last.solution.u;
-  g.tf = last.solution.tf;
+  const InitialGuess g = initial_guess_from(last.solution);
   DirectSolution sol = solve_collocation(ocp, o, &g);
   c.converged = sol.summary.converged;
   c.iterations = sol.summary.iterations;

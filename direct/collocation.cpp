@@ -326,23 +326,27 @@ class CollocationNlp final : public NlpProblem {
       const int q = e < points_ ? constraint_slot[e] : -1;
       s.hessian_used = !(eval_defects_[e].empty() && weight_[e] == 0.0 && q < 0);
       if (!s.hessian_used) return;
-      Eigen::VectorXd mu = Eigen::VectorXd::Zero(nz_);
+      // The evaluation's own buffers (sized once): no allocation per call.
+      s.mu.setZero(nz_);
       for (auto [d, beta] : eval_defects_[e])
-        mu -= beta * Eigen::Map<const Eigen::VectorXd>(lambda + d * nz_, nz_);
-      std::vector<double> rho(std::max(nc_, 1), 0.0);
-      for (int i = 0; i < nc_; ++i) rho[i] = q >= 0 ? lambda_c[q * nc_ + i] : 0.0;
-      const Eigen::VectorXd tmu = T * mu;
+        s.mu -= beta * Eigen::Map<const Eigen::VectorXd>(lambda + d * nz_, nz_);
+      s.rho.setZero(std::max(nc_, 1));
+      for (int i = 0; i < nc_ && q >= 0; ++i) s.rho(i) = lambda_c[q * nc_ + i];
+      s.tmu = T * s.mu;
       s.H.resize(nw_, nw_);
-      ocp_->node_hessian(ze(x, e), ue(x, e), sigma * T * weight_[e], tmu.data(),
-                         nc_ > 0 ? rho.data() : nullptr, s.H.data());
+      ocp_->node_hessian(ze(x, e), ue(x, e), sigma * T * weight_[e], s.tmu.data(),
+                         nc_ > 0 ? s.rho.data() : nullptr, s.H.data());
       s.tf_used = free_tf_ && (weight_[e] != 0.0 || !eval_defects_[e].empty());
       if (s.tf_used) {
-        Eigen::VectorXd F(nz_), lz(nz_), lu(nu_);
-        Eigen::MatrixXd Fz(nz_, nz_), Fu(nz_, nu_);
-        ocp_->rhs_derivatives(ze(x, e), ue(x, e), F.data(), Fz.data(), Fu.data());
-        ocp_->running_cost_gradient(ze(x, e), ue(x, e), lz.data(), lu.data());
-        s.gz = sigma * weight_[e] * lz + Fz.transpose() * mu;
-        s.gu = sigma * weight_[e] * lu + Fu.transpose() * mu;
+        s.F.resize(nz_);
+        s.Fz.resize(nz_, nz_);
+        s.Fu.resize(nz_, nu_);
+        s.lz.resize(nz_);
+        s.lu.resize(nu_);
+        ocp_->rhs_derivatives(ze(x, e), ue(x, e), s.F.data(), s.Fz.data(), s.Fu.data());
+        ocp_->running_cost_gradient(ze(x, e), ue(x, e), s.lz.data(), s.lu.data());
+        s.gz = sigma * weight_[e] * s.lz + s.Fz.transpose() * s.mu;
+        s.gu = sigma * weight_[e] * s.lu + s.Fu.transpose() * s.mu;
       }
     });
     for (int e = 0; e < num_evaluations(); ++e) {
@@ -592,11 +596,13 @@ class CollocationNlp final : public NlpProblem {
     std::vector<std::vector<int>> linear, rhs;
     std::vector<int> tf;
   };
+  // One evaluation's workspace, filled by one thread at a time.
   struct PointScratch {
     Eigen::VectorXd F;
     Eigen::MatrixXd Fz, Fu;
-    Eigen::MatrixXd H;       // node Hessian of the evaluation's Lagrangian
-    Eigen::VectorXd gz, gu;  // its derivative in tf
+    Eigen::VectorXd mu, tmu, rho, lz, lu;  // the Hessian's multipliers and cost gradient
+    Eigen::MatrixXd H;                     // node Hessian of the evaluation's Lagrangian
+    Eigen::VectorXd gz, gu;                // its derivative in tf
     bool hessian_used = false, tf_used = false;
   };
 
@@ -634,11 +640,32 @@ class CollocationNlp final : public NlpProblem {
 
 }  // namespace
 
+namespace {
+constexpr std::pair<Scheme, const char*> kSchemes[] = {
+    {Scheme::trapezoidal, "trapezoidal"},
+    {Scheme::hermite_simpson, "hermite-simpson"},
+    {Scheme::trapezoidal_hold, "trapezoidal-hold"}};
+}  // namespace
+
 std::optional<Scheme> scheme_from_name(const std::string& name) {
-  if (name == "trapezoidal") return Scheme::trapezoidal;
-  if (name == "hermite-simpson") return Scheme::hermite_simpson;
-  if (name == "trapezoidal-hold") return Scheme::trapezoidal_hold;
+  for (const auto& [scheme, text] : kSchemes)
+    if (name == text) return scheme;
   return std::nullopt;
+}
+
+std::string scheme_name(Scheme scheme) {
+  for (const auto& [s, text] : kSchemes)
+    if (s == scheme) return text;
+  throw std::logic_error("scheme_name: unknown scheme");
+}
+
+InitialGuess initial_guess_from(const DirectSolution& solution) {
+  InitialGuess g;
+  g.s = solution.s;
+  g.z = solution.z;
+  g.u = solution.u;
+  g.tf = solution.tf;
+  return g;
 }
 
 InitialGuess default_initial_guess(std::shared_ptr<const Ocp> ocp, int points) {
@@ -697,10 +724,7 @@ DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOpt
     stage_wall = plan.summary.wall_s;
     stage_eval = plan.summary.function_eval_s;
     // A failed first stage still starts the second nearer than the constant guess.
-    start.s = plan.s;
-    start.z = plan.z;
-    start.u = plan.u;
-    start.tf = plan.tf;
+    start = initial_guess_from(plan);
   }
   CollocationNlp nlp(ocp, options, start);
   IpoptOptions ipopt = options.ipopt;
@@ -721,9 +745,7 @@ DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOpt
   const int stride = nlp.hermite_simpson() ? 2 : 1;
   DirectSolution sol;
   sol.method = "direct";
-  sol.scheme = nlp.hermite_simpson() ? "hermite-simpson"
-               : nlp.hold()          ? "trapezoidal-hold"
-                                     : "trapezoidal";
+  sol.scheme = scheme_name(options.scheme);
   if (nlp.hold()) sol.control_interpolation = Interpolation::piecewise_constant;
   sol.tf = nlp.tf(r.x.data());
   sol.summary = r.summary;

@@ -29,6 +29,8 @@ enum class Scheme { trapezoidal, hermite_simpson, trapezoidal_hold };
 
 // "trapezoidal" | "hermite-simpson" | "trapezoidal-hold"; nullopt otherwise.
 std::optional<Scheme> scheme_from_name(const std::string& name);
+// The inverse: the name solution.json carries.
+std::string scheme_name(Scheme scheme);
 inline constexpr const char* kSchemeNames = "trapezoidal | hermite-simpson | trapezoidal-hold";
 
 struct DirectOptions {
@@ -86,6 +88,9 @@ std::unique_ptr<NlpProblem> make_collocation_nlp(std::shared_ptr<const Ocp> ocp,
 
 DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOptions& options,
                                  const InitialGuess* guess = nullptr);
+
+// A solution's trajectory as a start (for another grid or a neighbouring problem).
+InitialGuess initial_guess_from(const DirectSolution& solution);
 
 // The default start: the problem's constant control guess, states integrated
 // under it (or held at z0 where that integration fails), tf = the guess.

@@ -217,11 +217,7 @@ OcpAt problem_at(const std::string& problem, const std::string& key) {
 // The path's last point is a solution of the problem at `to` (not of a
 // neighbour): a solve started there stops at once at the same cost.
 void expect_end_is_a_solution(const OcpAt& at, const PathPoint& end, const DirectOptions& d) {
-  InitialGuess g;
-  g.s = end.solution.s;
-  g.z = end.solution.z;
-  g.u = end.solution.u;
-  g.tf = end.solution.tf;
+  const InitialGuess g = initial_guess_from(end.solution);
   DirectOptions o = d;
   o.warm_start = end.solution.nlp;
   const DirectSolution again = solve_collocation(at(end.value), o, &g);

@@ -29,11 +29,7 @@ DirectSolution solve_hold(const ProblemInstance& p, int nodes,
   o.nodes = nodes;
   o.scheme = Scheme::trapezoidal_hold;
   if (start == nullptr) return solve_collocation(p.ocp, o);
-  InitialGuess g;
-  g.s = start->s;
-  g.z = start->z;
-  g.u = start->u;
-  g.tf = start->tf;
+  const InitialGuess g = initial_guess_from(*start);
   return solve_collocation(p.ocp, o, &g);
 }
 

@@ -86,11 +86,7 @@ Action add_compare_command(CLI::App& app) {
     std::vector<Row> rows;
     const DirectSolution direct = solve_collocation(problem.ocp, d);
     rows.push_back({"direct", direct, write_solution_files(dir / "direct", problem, direct)});
-    InitialGuess guess;
-    guess.s = direct.s;
-    guess.z = direct.z;
-    guess.u = direct.u;
-    guess.tf = direct.tf;
+    const InitialGuess guess = initial_guess_from(direct);
     for (const auto& m : a->methods) {
       if (m == "direct") continue;
       if (!direct.summary.converged) {
