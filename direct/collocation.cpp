@@ -130,7 +130,11 @@ class CollocationNlp final : public NlpProblem {
     x0_.resize(n_);
     for (int p = 0; p < points_; ++p) {
       const double s = static_cast<double>(p) / (points_ - 1);
-      interpolate(guess, s, x0_.data() + p * nw_);
+      x0_.segment(p * nw_, nz_) = guess_state(guess, s);
+      // Held: u_k acts on [s_k, s_{k+1}], so take the guess in the middle of
+      // it (the last node is tied to the last interval's control).
+      const double su = !hold_ ? s : p + 1 < N ? s + ds / 2 : s - ds / 2;
+      x0_.segment(p * nw_ + nz_, nu_) = guess_control(guess, su);
     }
     if (free_tf_) x0_(n_ - 1) = std::clamp(guess.tf, o.data().tf.min, o.data().tf.max);
     probe_sparsity();
@@ -425,15 +429,6 @@ class CollocationNlp final : public NlpProblem {
   int variables_per_point() const { return nw_; }
 
  private:
-  void interpolate(const InitialGuess& g, double s, double* out) const {
-    const auto& S = g.s;
-    int k = static_cast<int>(std::upper_bound(S.begin(), S.end(), s) - S.begin()) - 1;
-    k = std::clamp(k, 0, static_cast<int>(S.size()) - 2);
-    const double th = std::clamp((s - S[k]) / (S[k + 1] - S[k]), 0.0, 1.0);
-    for (int i = 0; i < nz_; ++i) out[i] = (1 - th) * g.z(i, k) + th * g.z(i, k + 1);
-    for (int i = 0; i < nu_; ++i) out[nz_ + i] = (1 - th) * g.u(i, k) + th * g.u(i, k + 1);
-  }
-
   int entry(std::map<std::pair<int, int>, int>& index, std::vector<int>& rows,
             std::vector<int>& cols, int r, int c) {
     auto [it, inserted] = index.emplace(std::make_pair(r, c), static_cast<int>(rows.size()));
@@ -665,7 +660,35 @@ InitialGuess initial_guess_from(const DirectSolution& solution) {
   g.z = solution.z;
   g.u = solution.u;
   g.tf = solution.tf;
+  g.control_interpolation = solution.control_interpolation;
   return g;
+}
+
+namespace {
+
+// The guess interval k with s_k <= s < s_{k+1} (the last one includes s = 1)
+// and the position th in [0, 1] of s on it.
+std::pair<int, double> guess_interval(const InitialGuess& g, double s) {
+  const auto& S = g.s;
+  if (S.size() < 2) return {0, 0.0};
+  int k = static_cast<int>(std::upper_bound(S.begin(), S.end(), s) - S.begin()) - 1;
+  k = std::clamp(k, 0, static_cast<int>(S.size()) - 2);
+  return {k, std::clamp((s - S[k]) / (S[k + 1] - S[k]), 0.0, 1.0)};
+}
+
+}  // namespace
+
+Eigen::VectorXd guess_state(const InitialGuess& guess, double s) {
+  const auto [k, th] = guess_interval(guess, s);
+  if (guess.s.size() < 2) return guess.z.col(0);
+  return (1 - th) * guess.z.col(k) + th * guess.z.col(k + 1);
+}
+
+Eigen::VectorXd guess_control(const InitialGuess& guess, double s) {
+  const auto [k, th] = guess_interval(guess, s);
+  if (guess.s.size() < 2 || guess.control_interpolation == Interpolation::piecewise_constant)
+    return guess.u.col(k);
+  return (1 - th) * guess.u.col(k) + th * guess.u.col(k + 1);
 }
 
 InitialGuess default_initial_guess(std::shared_ptr<const Ocp> ocp, int points) {

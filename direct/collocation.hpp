@@ -53,12 +53,21 @@ struct DirectOptions {
   std::optional<NlpPoint> warm_start;
 };
 
-// A trajectory to start from: z and u on normalised times s (interpolated linearly).
+// A trajectory to start from: z and u on normalised times s. z is interpolated
+// linearly; u as the solution it came from meant it (a held control stays
+// constant on its interval: averaging two neighbouring held controls of
+// Problem 7, on different branches of the saturation, gives a start that is
+// neither, 1.6e3 from feasible for multiple shooting).
 struct InitialGuess {
   std::vector<double> s;
   Eigen::MatrixXd z, u;
   double tf = 0.0;
+  Interpolation control_interpolation = Interpolation::piecewise_linear;
 };
+
+// The guess at s in [0, 1] (clamped to its range).
+Eigen::VectorXd guess_state(const InitialGuess& guess, double s);
+Eigen::VectorXd guess_control(const InitialGuess& guess, double s);
 
 struct CostSplit {
   double total = 0, fuel = 0, terminal_cov = 0, running_cov = 0, regularization = 0;

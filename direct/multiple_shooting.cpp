@@ -78,22 +78,6 @@ IntegratorOptions tight_integration(double rtol, const Eigen::VectorXd& typ) {
   return io;
 }
 
-// Linear interpolation of a guess at s (clamped to its range).
-void interpolate(const InitialGuess& g, double s, Eigen::VectorXd* z, Eigen::VectorXd* u) {
-  const auto& S = g.s;
-  const int last = static_cast<int>(S.size()) - 1;
-  if (last == 0) {
-    if (z) *z = g.z.col(0);
-    if (u) *u = g.u.col(0);
-    return;
-  }
-  int k = static_cast<int>(std::upper_bound(S.begin(), S.end(), s) - S.begin()) - 1;
-  k = std::clamp(k, 0, last - 1);
-  const double th = std::clamp((s - S[k]) / (S[k + 1] - S[k]), 0.0, 1.0);
-  if (z) *z = (1 - th) * g.z.col(k) + th * g.z.col(k + 1);
-  if (u) *u = (1 - th) * g.u.col(k) + th * g.u.col(k + 1);
-}
-
 void check_guess(const Ocp& ocp, const InitialGuess& g) {
   if (g.s.empty() || g.z.rows() != ocp.nz() || g.u.rows() != ocp.nu() ||
       g.z.cols() != static_cast<Eigen::Index>(g.s.size()) ||
@@ -124,16 +108,15 @@ MultipleShootingNlp::MultipleShootingNlp(std::shared_ptr<const Ocp> ocp,
   m_ = K_ * nz_ + (K_ + 1) * nc_;
 
   // Nodes from the guess; each control from the middle of its interval, the
-  // best constant stand-in for a smooth guess.
+  // best constant stand-in for a smooth guess, and the held value of a held one.
   x0_.resize(n_);
   Eigen::MatrixXd Z(nz_, K_ + 1);
-  Eigen::VectorXd z, u;
   for (int k = 0; k <= K_; ++k) {
-    interpolate(guess, k * ds_, &z, nullptr);
+    const Eigen::VectorXd z = guess_state(guess, k * ds_);
     Z.col(k) = z;
     x0_.segment(z_index(k), nz_) = z;
     if (k == K_) break;
-    interpolate(guess, (k + 0.5) * ds_, nullptr, &u);
+    const Eigen::VectorXd u = guess_control(guess, (k + 0.5) * ds_);
     x0_.segment(u_index(k), nu_) = u.cwiseMax(o.data().u_lower).cwiseMin(o.data().u_upper);
   }
   x0_.segment(0, nz_) = o.initial_state();
@@ -409,10 +392,10 @@ class SingleShooting {
     request_.tf = free_tf_;
     scale_.resize(n_);
     xi0_.resize(n_);
-    Eigen::VectorXd u;
     for (int k = 0; k < K_; ++k) {
-      interpolate(guess, (k + 0.5) / K_, nullptr, &u);
-      u = u.cwiseMax(o.data().u_lower).cwiseMin(o.data().u_upper);
+      const Eigen::VectorXd u = guess_control(guess, (k + 0.5) / K_)
+                                    .cwiseMax(o.data().u_lower)
+                                    .cwiseMin(o.data().u_upper);
       for (int i = 0; i < nu_; ++i) {
         scale_(k * nu_ + i) = std::max(1.0, std::abs(o.data().u_guess(i)));
         xi0_(k * nu_ + i) = u(i) / scale_(k * nu_ + i);

@@ -214,6 +214,7 @@ StoredSolution read_solution(const std::string& path) {
                               interp == "piecewise-constant" ? Interpolation::piecewise_constant
                                                              : Interpolation::piecewise_linear);
     s.guess.tf = s.tf;
+    s.guess.control_interpolation = s.law.interpolation;
     if (j.contains("costate0") && j.contains("costate")) {
       const auto l0 = j.at("costate0").get<std::vector<double>>();
       const auto lam = j.at("costate").get<std::vector<std::vector<double>>>();

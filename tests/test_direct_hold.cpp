@@ -12,6 +12,7 @@
 
 #include "cli_run.hpp"
 #include "direct/collocation.hpp"
+#include "direct/multiple_shooting.hpp"
 #include "direct/solution_output.hpp"
 #include "double_integrator.hpp"
 #include "registry.hpp"
@@ -160,6 +161,36 @@ TEST(TrapezoidalHold, ThreadsGiveTheSameBits) {
   EXPECT_EQ((one.z - three.z).cwiseAbs().maxCoeff(), 0.0);
   EXPECT_EQ((one.u - three.u).cwiseAbs().maxCoeff(), 0.0);
   EXPECT_EQ((one.costate - three.costate).cwiseAbs().maxCoeff(), 0.0);
+}
+
+// A held solution starts multiple shooting on its own grid at its own held
+// controls (not at the average of two neighbouring ones, which on Problem 7
+// put the start 1.6e3 from feasible), and the guess helpers keep a held
+// control constant up to the next node.
+TEST(TrapezoidalHold, MultipleShootingStartsFromTheHeldControls) {
+  const auto p = load_problem("double_integrator", {});
+  const int nodes = 11;
+  const DirectSolution sol = solve_hold(p, nodes);
+  ASSERT_TRUE(sol.summary.converged);
+  const InitialGuess g = initial_guess_from(sol);
+  ASSERT_EQ(g.control_interpolation, Interpolation::piecewise_constant);
+  const double h = 1.0 / (nodes - 1);
+  EXPECT_EQ(guess_control(g, 3.9 * h)(0), sol.u(0, 3));
+  EXPECT_NE(sol.u(0, 3), sol.u(0, 4));
+  InitialGuess linear = g;
+  linear.control_interpolation = Interpolation::piecewise_linear;
+  EXPECT_NEAR(guess_control(linear, 3.5 * h)(0), (sol.u(0, 3) + sol.u(0, 4)) / 2, 1e-14);
+
+  MultipleShootingOptions o;
+  o.intervals = nodes - 1;
+  MultipleShootingNlp nlp(p.ocp, o, g);
+  Eigen::VectorXd x(nlp.num_variables());
+  nlp.initial_point(x.data());
+  for (int k = 0; k < o.intervals; ++k) EXPECT_EQ(x(nlp.u_index(k)), sol.u(0, k)) << k;
+  // The held trapezoid is exact here, so the start is feasible to rounding.
+  Eigen::VectorXd gx(nlp.num_constraints());
+  nlp.constraints(x.data(), gx.data());
+  EXPECT_LT(gx.head(nlp.num_continuity_rows()).cwiseAbs().maxCoeff(), 1e-8);
 }
 
 }  // namespace
