@@ -50,6 +50,7 @@ add_library(statlin_core
   src/config/config.cpp
   src/model/config_matrices.cpp
   src/ocp/ocp.cpp
+  src/ocp/relaxed_ocp.cpp
   src/integrators/control_law.cpp
   src/integrators/cvodes_integrator.cpp
   src/integrators/odeint_integrator.cpp
@@ -82,6 +83,7 @@ add_library(statlin_direct
   direct/ipopt_solver.cpp
   direct/collocation.cpp
   direct/multiple_shooting.cpp
+  direct/relaxation.cpp
   direct/solution_output.cpp
 )
 target_include_directories(statlin_direct PUBLIC ${CMAKE_SOURCE_DIR})

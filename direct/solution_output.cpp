@@ -7,6 +7,7 @@
 #include "core/errors.hpp"
 #include "io/csv.hpp"
 #include "io/outputs.hpp"
+#include "ocp/relaxed_ocp.hpp"
 
 namespace statlin {
 
@@ -112,6 +113,7 @@ nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& sol,
   j["problem"] = problem;
   j["method"] = sol.method;
   j["scheme"] = sol.scheme;
+  if (dynamic_cast<const RelaxedOcp*>(&ocp) != nullptr) j["relaxed"] = true;
   j["nodes"] = N;
   j["converged"] = sol.summary.converged;
   j["tf"] = sol.tf;
@@ -186,6 +188,10 @@ StoredSolution read_solution(const std::string& path) {
   StoredSolution s;
   try {
     s.problem = j.at("problem").get<std::string>();
+    if (j.value("relaxed", false))
+      throw InputError(path +
+                       ": a relaxed solution (solve --relaxed): its controls are pairs with a "
+                       "weight, which the original problem does not take");
     s.config_toml = j.at("config_toml").get<std::string>();
     s.tf = j.at("tf").get<double>();
     const auto t = j.at("t").get<std::vector<double>>();

@@ -1,18 +1,32 @@
 // The node-Lagrangian Hessian used by the direct transcriptions, for every
-// registered problem: the structured evaluation (second derivatives only in
-// the rows of (m, u)) against the reference that differentiates everything
-// twice, and both against central differences of the AD gradient.
+// registered problem and its relaxation (ocp/relaxed_ocp.hpp): the structured
+// evaluation (second derivatives only in the rows of (m, u)) against the
+// reference that differentiates everything twice, and both against central
+// differences of the AD gradient; for the relaxations also the gradient
+// pieces against differences of F, l and c.
 #include <gtest/gtest.h>
 
 #include <random>
 
 #include "core/derivative_check.hpp"
+#include "ocp/relaxed_ocp.hpp"
 #include "registry.hpp"
 
 namespace statlin {
 namespace {
 
+// "name" or "name/relaxed".
 class NodeHessian : public ::testing::TestWithParam<std::string> {};
+
+bool is_relaxed(const std::string& param) {
+  return param.find("/relaxed") != std::string::npos;
+}
+
+std::shared_ptr<const Ocp> ocp_of(const std::string& param) {
+  const auto problem = load_problem(param.substr(0, param.find('/')), {});
+  if (!is_relaxed(param)) return problem.ocp;
+  return std::make_shared<const RelaxedOcp>(problem.ocp);
+}
 
 // A point near the problem's initial state and control guess, with small
 // nonzero feedback gains so that every term of F is exercised.
@@ -28,13 +42,19 @@ void sample_point(const Ocp& ocp, std::mt19937& rng, Eigen::VectorXd& z, Eigen::
     for (int i = 0; i < ocp.nx(); ++i)
       for (int j = i; j < ocp.nx(); ++j) z(k++) = P(i, j);
   }
+  const auto* relaxed = dynamic_cast<const RelaxedOcp*>(&ocp);
+  const int n = relaxed ? relaxed->original().nu() : ocp.nu();
   u = ocp.data().u_guess;
-  for (int i = 0; i < ocp.nu(); ++i) u(i) += (i < 2 ? 0.05 : 2e-3) * d(rng);
+  for (int i = 0; i < ocp.nu(); ++i) {
+    const int j = i % std::max(n, 1);  // the same scale for u_a and u_b
+    u(i) += (j < 2 ? 0.05 : 2e-3) * d(rng);
+  }
+  if (relaxed) u(relaxed->alpha_index()) = 0.5 + 0.3 * d(rng);
 }
 
 TEST_P(NodeHessian, StructuredMatchesReferenceAndFiniteDifferences) {
-  const auto problem = load_problem(GetParam(), {});
-  const Ocp& ocp = *problem.ocp;
+  const auto owner = ocp_of(GetParam());
+  const Ocp& ocp = *owner;
   const int nz = ocp.nz(), nu = ocp.nu(), nc = ocp.nc(), N = nz + nu;
   std::mt19937 rng(7);
   for (int trial = 0; trial < 3; ++trial) {
@@ -76,14 +96,88 @@ TEST_P(NodeHessian, StructuredMatchesReferenceAndFiniteDifferences) {
   }
 }
 
+// The relaxed F, l and c are assembled by hand from the original's pieces:
+// their Jacobians against central differences.
+class RelaxedDerivatives : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(RelaxedDerivatives, MatchFiniteDifferences) {
+  const auto owner = ocp_of(GetParam());
+  const Ocp& ocp = *owner;
+  const int nz = ocp.nz(), nu = ocp.nu(), nc = ocp.nc(), N = nz + nu;
+  std::mt19937 rng(11);
+  Eigen::VectorXd z, u;
+  sample_point(ocp, rng, z, u);
+  Eigen::VectorXd w(N);
+  w << z, u;
+  Eigen::VectorXd F(nz), lz(nz), lu(nu), c(std::max(nc, 1));
+  Eigen::MatrixXd Fz(nz, nz), Fu(nz, nu), cz(std::max(nc, 1), nz), cu(std::max(nc, 1), nu);
+  ocp.rhs_derivatives(z.data(), u.data(), F.data(), Fz.data(), Fu.data());
+  Eigen::VectorXd F_plain(nz);
+  ocp.rhs(z.data(), u.data(), F_plain.data());
+  EXPECT_LE((F - F_plain).cwiseAbs().maxCoeff(), 1e-12 * std::max(1.0, F.cwiseAbs().maxCoeff()));
+  Eigen::MatrixXd J(nz, N);
+  J << Fz, Fu;
+  auto rhs = [&](const Eigen::VectorXd& x) {
+    Eigen::VectorXd out(nz);
+    ocp.rhs(x.data(), x.data() + nz, out.data());
+    return out;
+  };
+  DerivativeCheck check = check_jacobian_best_step(rhs, w, J);
+  EXPECT_LE(check.max_error, 1e-6) << "F: " << check.report();
+
+  // The cost split adds up to the running cost.
+  const Ocp::RunningTerms terms = ocp.running_terms(z.data(), u.data());
+  const double l = ocp.running_cost(z.data(), u.data());
+  EXPECT_NEAR(terms.L + terms.trQP + terms.R, l, 1e-12 * std::max(1.0, std::abs(l)));
+
+  ocp.running_cost_gradient(z.data(), u.data(), lz.data(), lu.data());
+  Eigen::MatrixXd g(1, N);
+  g << lz.transpose(), lu.transpose();
+  auto cost = [&](const Eigen::VectorXd& x) {
+    return Eigen::VectorXd::Constant(1, ocp.running_cost(x.data(), x.data() + nz));
+  };
+  check = check_jacobian_best_step(cost, w, g);
+  EXPECT_LE(check.max_error, 1e-6) << "l: " << check.report();
+
+  if (nc > 0) {
+    ocp.path_constraint_derivatives(z.data(), u.data(), c.data(), cz.data(), cu.data());
+    Eigen::MatrixXd Jc(nc, N);
+    Jc << cz, cu;
+    auto constraints = [&](const Eigen::VectorXd& x) {
+      Eigen::VectorXd out(nc);
+      ocp.path_constraints(x.data(), x.data() + nz, out.data());
+      return out;
+    };
+    check = check_jacobian_best_step(constraints, w, Jc);
+    EXPECT_LE(check.max_error, 1e-6) << "c: " << check.report();
+  }
+}
+
 std::vector<std::string> problem_names() {
   std::vector<std::string> names;
-  for (const auto& e : problem_registry()) names.push_back(e.name);
+  for (const auto& e : problem_registry()) {
+    names.push_back(e.name);
+    names.push_back(e.name + "/relaxed");
+  }
+  return names;
+}
+
+std::string test_name(const ::testing::TestParamInfo<std::string>& info) {
+  std::string name = info.param;
+  std::replace(name.begin(), name.end(), '/', '_');
+  return name;
+}
+
+std::vector<std::string> relaxed_names() {
+  std::vector<std::string> names;
+  for (const auto& e : problem_registry()) names.push_back(e.name + "/relaxed");
   return names;
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryProblem, NodeHessian, ::testing::ValuesIn(problem_names()),
-                         [](const auto& info) { return info.param; });
+                         test_name);
+INSTANTIATE_TEST_SUITE_P(EveryProblem, RelaxedDerivatives, ::testing::ValuesIn(relaxed_names()),
+                         test_name);
 
 }  // namespace
 }  // namespace statlin

@@ -10,12 +10,14 @@
 #include "core/errors.hpp"
 #include "direct/collocation.hpp"
 #include "direct/multiple_shooting.hpp"
+#include "direct/relaxation.hpp"
 #include "direct/solution_output.hpp"
 #include "integrators/cvodes_integrator.hpp"
 #include "io/atomic_file.hpp"
 #include "io/csv.hpp"
 #include "io/outputs.hpp"
 #include "montecarlo/monte_carlo.hpp"
+#include "ocp/relaxed_ocp.hpp"
 #include "registry.hpp"
 #include "shooting/indirect_solver.hpp"
 #include "shooting/maximum_condition.hpp"
@@ -172,7 +174,7 @@ Action add_solve_command(CLI::App& app) {
     std::string config, method = "direct", scheme, init, out;
     int nodes = 0, max_iter = 3000, print_level = 0, arcs = 1, threads = 1;
     double max_wall = 600.0, tol = 1e-8;
-    bool lbfgs = false, no_scaling = false;
+    bool lbfgs = false, no_scaling = false, relaxed = false;
     std::vector<std::string> overrides;
   };
   auto a = std::make_shared<Args>();
@@ -198,6 +200,10 @@ Action add_solve_command(CLI::App& app) {
                 "L-BFGS Hessian approximation instead of the exact AD Hessian");
   cmd->add_flag("--no-scaling", a->no_scaling, "IPOPT's gradient-based scaling instead of ours");
   cmd->add_option("--print-level", a->print_level, "IPOPT print level (0-12)");
+  cmd->add_flag("--relaxed", a->relaxed,
+                "direct: the relaxed problem, controls (u_a, u_b, alpha) with the weighted "
+                "dynamics of chattering between them (a diagnostic: --init takes an original "
+                "solution)");
   cmd->add_option("--set", a->overrides, "override a config key: key=value");
   cmd->add_option("--out", a->out, "output directory")->required();
   return [a] {
@@ -234,6 +240,12 @@ Action add_solve_command(CLI::App& app) {
     if (!a->init.empty()) {
       stored_init = read_solution(a->init);
       guess = start_guess(*stored_init, problem.entry.name, *problem.ocp, a->init);
+    }
+    if (a->relaxed) {
+      if (a->method != "direct") throw InputError("--relaxed needs --method direct");
+      const auto relaxed = std::make_shared<const RelaxedOcp>(problem.ocp);
+      if (guess) guess = relaxed_guess(*relaxed, *guess, options.nodes);
+      problem.ocp = relaxed;
     }
     const InitialGuess* start = guess ? &*guess : nullptr;
     DirectSolution sol;

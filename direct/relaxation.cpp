@@ -1,0 +1,75 @@
+#include "direct/relaxation.hpp"
+
+#include <algorithm>
+
+#include "core/errors.hpp"
+
+namespace statlin {
+
+InitialGuess relaxed_guess(const RelaxedOcp& relaxed, const InitialGuess& original, int nodes,
+                           double split) {
+  const int n = relaxed.original().nu();
+  const auto M = static_cast<int>(original.s.size());
+  if (nodes < 2 || M < 2 || original.u.rows() != n)
+    throw InputError("relaxed guess: needs an original guess with at least two nodes");
+  // Each original control on [s_j, s_{j+1}] as the solution meant it.
+  std::vector<double> mid(M - 1), length(M - 1);
+  Eigen::MatrixXd U(n, M - 1);
+  for (int j = 0; j + 1 < M; ++j) {
+    mid[j] = (original.s[j] + original.s[j + 1]) / 2;
+    length[j] = original.s[j + 1] - original.s[j];
+    U.col(j) = guess_control(original, mid[j]);
+  }
+  Eigen::VectorXd spread =
+      (U.colwise() - U.rowwise().mean()).rowwise().norm() / std::sqrt(static_cast<double>(M - 1));
+  spread = spread.cwiseMax(1e-12);
+  auto distance = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+    return (a - b).cwiseQuotient(spread).norm();
+  };
+
+  InitialGuess g;
+  g.control_interpolation = Interpolation::piecewise_constant;
+  g.tf = original.tf;
+  g.z.resize(original.z.rows(), nodes);
+  g.u.resize(relaxed.nu(), nodes);
+  for (int k = 0; k < nodes; ++k) {
+    const double s = static_cast<double>(k) / (nodes - 1);
+    g.s.push_back(s);
+    g.z.col(k) = guess_state(original, s);
+  }
+  for (int k = 0; k + 1 < nodes; ++k) {
+    const double a = g.s[k], b = g.s[k + 1];
+    // The original intervals meeting [a, b], with their overlaps as weights.
+    std::vector<int> in;
+    std::vector<double> w;
+    for (int j = 0; j + 1 < M; ++j) {
+      const double overlap = std::min(b, original.s[j + 1]) - std::max(a, original.s[j]);
+      if (overlap > 1e-12 * (b - a)) in.push_back(j), w.push_back(overlap);
+    }
+    if (in.empty()) in.push_back(0), w.push_back(1.0);  // unreachable for a grid covering [0, 1]
+    int ia = in[0], ib = in[0];
+    double far = -1.0;
+    for (int p : in)
+      for (int q : in)
+        if (const double d = distance(U.col(p), U.col(q)); d > far) far = d, ia = p, ib = q;
+    Eigen::VectorXd ua = Eigen::VectorXd::Zero(n), ub = Eigen::VectorXd::Zero(n);
+    double wa = 0.0, wb = 0.0;
+    for (std::size_t i = 0; i < in.size(); ++i) {
+      const Eigen::VectorXd& u = U.col(in[i]);
+      if (far < split || distance(u, U.col(ia)) <= distance(u, U.col(ib)))
+        ua += w[i] * u, wa += w[i];
+      else
+        ub += w[i] * u, wb += w[i];
+    }
+    ua /= wa;
+    g.u.col(k) = relaxed.lift(ua.data());
+    if (wb > 0) {
+      g.u.col(k).segment(n, n) = ub / wb;
+      g.u(relaxed.alpha_index(), k) = wa / (wa + wb);
+    }
+  }
+  g.u.col(nodes - 1) = g.u.col(nodes - 2);
+  return g;
+}
+
+}  // namespace statlin

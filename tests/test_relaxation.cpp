@@ -1,0 +1,140 @@
+// The relaxed problem (ocp/relaxed_ocp.hpp, direct/relaxation.hpp): chattering
+// between two controls. Its derivatives are checked with every problem's in
+// test_node_hessian.cpp; here what it means.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "cli_run.hpp"
+#include "direct/collocation.hpp"
+#include "direct/relaxation.hpp"
+#include "registry.hpp"
+
+namespace statlin {
+namespace {
+
+using testing::read_text;
+using testing::run_statlin;
+using testing::TempDir;
+
+// An original guess that alternates between two controls on a fine grid
+// becomes, on a coarse grid, the pair of controls with the fraction of time
+// spent on each; where it does not alternate, (u, u, 1/2).
+TEST(Relaxation, GuessFromAChatteringControlRecoversTheMixture) {
+  const auto p = load_problem("double_integrator", {});
+  const RelaxedOcp relaxed(p.ocp);
+  ASSERT_EQ(relaxed.nu(), 3);
+  InitialGuess fine;
+  const int M = 41;  // 40 intervals: 4 per coarse interval below
+  fine.control_interpolation = Interpolation::piecewise_constant;
+  fine.tf = 1.0;
+  fine.z = Eigen::MatrixXd::Zero(p.ocp->nz(), M);
+  fine.u.resize(1, M);
+  for (int j = 0; j < M; ++j) {
+    fine.s.push_back(static_cast<double>(j) / (M - 1));
+    // First half: 3 of every 4 intervals at +2, one at -1; second half: 0.5.
+    fine.u(0, j) = j < 20 ? (j % 4 == 1 ? -1.0 : 2.0) : 0.5;
+  }
+  const InitialGuess g = relaxed_guess(relaxed, fine, 11);
+  ASSERT_EQ(g.u.cols(), 11);
+  EXPECT_EQ(g.control_interpolation, Interpolation::piecewise_constant);
+  for (int k = 0; k < 5; ++k) {
+    // Seeds in order of appearance: the +2 control is u_a.
+    EXPECT_DOUBLE_EQ(g.u(0, k), 2.0) << k;
+    EXPECT_DOUBLE_EQ(g.u(1, k), -1.0) << k;
+    EXPECT_DOUBLE_EQ(g.u(2, k), 0.75) << k;
+  }
+  for (int k = 5; k < 10; ++k) {
+    EXPECT_DOUBLE_EQ(g.u(0, k), 0.5) << k;
+    EXPECT_DOUBLE_EQ(g.u(1, k), 0.5) << k;
+    EXPECT_DOUBLE_EQ(g.u(2, k), 0.5) << k;
+  }
+  EXPECT_EQ(g.u.col(10), g.u.col(9));
+}
+
+// Convex in u (l = u^2 / 2, F linear in u): chattering gains nothing (Jensen),
+// so the relaxed optimum costs what the original's does, on the same grid.
+TEST(Relaxation, ConvexProblemHasNoRelaxationGap) {
+  const auto p = load_problem("double_integrator", {});
+  DirectOptions o;
+  o.nodes = 21;
+  o.scheme = Scheme::trapezoidal_hold;
+  const DirectSolution original = solve_collocation(p.ocp, o);
+  ASSERT_TRUE(original.summary.converged);
+  const auto relaxed = std::make_shared<const RelaxedOcp>(p.ocp);
+  // A start that really mixes: u_a = u + 1, u_b = u - 1 at alpha = 1/2.
+  InitialGuess g = relaxed_guess(*relaxed, initial_guess_from(original), o.nodes);
+  g.u.row(0).array() += 1.0;
+  g.u.row(1).array() -= 1.0;
+  const DirectSolution r = solve_collocation(relaxed, o, &g);
+  ASSERT_TRUE(r.summary.converged) << r.summary.report();
+  EXPECT_NEAR(r.cost.total, original.cost.total, 1e-7 * original.cost.total);
+  // Wherever both controls carry weight they coincide.
+  for (int k = 0; k + 1 < o.nodes; ++k) {
+    const double alpha = r.u(2, k);
+    if (alpha > 1e-3 && alpha < 1 - 1e-3) EXPECT_NEAR(r.u(0, k), r.u(1, k), 1e-4) << k;
+    const double u_mean = alpha * r.u(0, k) + (1 - alpha) * r.u(1, k);
+    EXPECT_NEAR(u_mean, original.u(0, k), 1e-4) << k;
+  }
+}
+
+// Problem 7 (eps = 0.02, held controls): on the same grid the relaxed problem,
+// started from a finer classical solution, costs less than the classical one,
+// and it does so by mixing two different controls on some intervals: the
+// smooth saturation makes the set of (F, l) over u non-convex (thrust near
+// umax needs a saturated command, where the feedback gains act with slope
+// ~eps^2; alternating between a saturated and a band command beats every
+// command in between). Gains bounded by 0.05 (10x the classical optimum's)
+// because u_a is free where alpha = 0.
+TEST(Relaxation, SaturatedFeedbackHasARelaxationGap) {
+  const auto p = load_problem("powered_descent_saturated", {"gain_max=0.05"});
+  DirectOptions o;
+  o.scheme = Scheme::trapezoidal_hold;
+  o.nodes = 20;
+  const DirectSolution coarse = solve_collocation(p.ocp, o);
+  ASSERT_TRUE(coarse.summary.converged) << coarse.summary.report();
+  o.nodes = 60;
+  const InitialGuess from_coarse = initial_guess_from(coarse);
+  const DirectSolution fine = solve_collocation(p.ocp, o, &from_coarse);
+  ASSERT_TRUE(fine.summary.converged) << fine.summary.report();
+  o.nodes = 20;
+  const auto relaxed = std::make_shared<const RelaxedOcp>(p.ocp);
+  const InitialGuess g = relaxed_guess(*relaxed, initial_guess_from(fine), o.nodes);
+  const DirectSolution r = solve_collocation(relaxed, o, &g);
+  ASSERT_TRUE(r.summary.converged) << r.summary.report();
+  EXPECT_LT(r.cost.total, coarse.cost.total * (1 - 1e-3))
+      << "relaxed " << r.cost.total << ", classical " << coarse.cost.total;
+  int mixed = 0;
+  const int n = p.ocp->nu();
+  for (int k = 0; k + 1 < o.nodes; ++k) {
+    const double alpha = r.u(relaxed->alpha_index(), k);
+    const double gap = (r.u.col(k).head(n) - r.u.col(k).segment(n, n)).cwiseAbs().maxCoeff();
+    if (alpha > 0.05 && alpha < 0.95 && gap > 1e-3) ++mixed;
+  }
+  EXPECT_GE(mixed, 1);
+}
+
+// `solve --relaxed` marks its files, which the original problem then refuses
+// with a one-line error (exit 2); only the direct method solves it.
+TEST(Relaxation, CliMarksRelaxedSolutionsAndRefusesToSampleThem) {
+  TempDir dir;
+  const auto solve = run_statlin(
+      {"solve", "double_integrator", "--nodes", "11", "--relaxed", "--out", dir / "r"}, dir);
+  ASSERT_EQ(solve.code, 0) << solve.err;
+  const auto sol = nlohmann::json::parse(read_text(dir / "r/solution.json"));
+  EXPECT_EQ(sol["relaxed"], true);
+  EXPECT_EQ(sol["u"][0].size(), 3u);
+  const auto mc =
+      run_statlin({"mc", dir / "r/solution.json", "--samples", "10", "--out", dir / "mc"}, dir);
+  EXPECT_EQ(mc.code, 2);
+  EXPECT_NE(mc.err.find("relaxed"), std::string::npos) << mc.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "mc/mc.json"));
+  const auto indirect = run_statlin(
+      {"solve", "double_integrator", "--method", "indirect", "--relaxed", "--out", dir / "i"}, dir);
+  EXPECT_EQ(indirect.code, 2);
+  EXPECT_NE(indirect.err.find("--relaxed"), std::string::npos) << indirect.err;
+}
+
+}  // namespace
+}  // namespace statlin
