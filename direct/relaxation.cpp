@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "core/errors.hpp"
+#include "integrators/cvodes_integrator.hpp"
 
 namespace statlin {
 
@@ -70,6 +71,69 @@ InitialGuess relaxed_guess(const RelaxedOcp& relaxed, const InitialGuess& origin
   }
   g.u.col(nodes - 1) = g.u.col(nodes - 2);
   return g;
+}
+
+ControlLaw chattering_law(const RelaxedOcp& relaxed, const DirectSolution& solution, int pieces) {
+  const int n = relaxed.original().nu(), N = static_cast<int>(solution.s.size());
+  if (pieces < 1 || N < 2 || solution.u.rows() != relaxed.nu())
+    throw InputError("chattering law: needs a relaxed solution and at least one piece");
+  ControlLaw law;
+  law.interpolation = Interpolation::piecewise_constant;
+  std::vector<Eigen::VectorXd> values;
+  law.knots.push_back(0.0);
+  auto piece = [&](double end, const Eigen::VectorXd& u) {
+    // A piece shorter than rounding is dropped (alpha at 0 or 1).
+    if (end - law.knots.back() <= 1e-12) return;
+    law.knots.push_back(end);
+    values.push_back(u);
+  };
+  for (int k = 0; k + 1 < N; ++k) {
+    const Eigen::VectorXd ua = solution.u.col(k).head(n), ub = solution.u.col(k).segment(n, n);
+    const double alpha = std::clamp(solution.u(relaxed.alpha_index(), k), 0.0, 1.0);
+    const double a = solution.s[k], h = (solution.s[k + 1] - a) / pieces;
+    for (int j = 0; j < pieces; ++j) {
+      piece(a + (j + alpha) * h, ua);
+      piece(j + 1 == pieces ? solution.s[k + 1] : a + (j + 1) * h, ub);
+    }
+  }
+  law.knots.back() = 1.0;
+  law.values.resize(n, static_cast<Eigen::Index>(values.size()));
+  for (std::size_t i = 0; i < values.size(); ++i)
+    law.values.col(static_cast<Eigen::Index>(i)) = values[i];
+  law.validate();
+  return law;
+}
+
+ChatteringCheck check_chattering(const RelaxedOcp& relaxed, const DirectSolution& solution,
+                                 int pieces) {
+  const Ocp& ocp = relaxed.original();
+  const ControlLaw law = chattering_law(relaxed, solution, pieces);
+  const int K = law.num_intervals();
+  // Simpson's points on every piece; the control of the piece at all three.
+  std::vector<double> s;
+  for (int k = 0; k < K; ++k)
+    for (int j = 0; j < 3; ++j)
+      s.push_back(law.knots[k] + 0.5 * j * (law.knots[k + 1] - law.knots[k]));
+  IntegratorOptions opt;
+  opt.rtol = 1e-10;
+  CvodesIntegrator integrator(relaxed.original_ptr(), opt);
+  const Trajectory tr = integrator.integrate(ocp.initial_state(), solution.tf, law, s);
+  Eigen::MatrixXd uq(ocp.nu(), 3 * K);
+  std::vector<double> w(3 * K);
+  constexpr double simpson[3] = {1.0 / 6, 4.0 / 6, 1.0 / 6};
+  for (int k = 0; k < K; ++k)
+    for (int j = 0; j < 3; ++j) {
+      uq.col(3 * k + j) = law.values.col(k);
+      w[3 * k + j] = simpson[j] * (law.knots[k + 1] - law.knots[k]);
+    }
+  ChatteringCheck c;
+  c.pieces = pieces;
+  c.switches = K - 1;
+  c.cost = cost_split(ocp, solution.tf, tr.z, uq, w);
+  c.final_mean = ocp.mean(tr.z.col(tr.z.cols() - 1).data());
+  for (const auto& t : ocp.data().target)
+    c.target_miss = std::max(c.target_miss, std::abs(c.final_mean(t.index) - t.value));
+  return c;
 }
 
 }  // namespace statlin

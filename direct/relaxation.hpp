@@ -18,4 +18,23 @@ namespace statlin {
 InitialGuess relaxed_guess(const RelaxedOcp& relaxed, const InitialGuess& original, int nodes,
                            double split = 0.5);
 
+// A classical control that realises a relaxed solution (held controls) by
+// chattering: each interval cut into `pieces` equal blocks, each block on u_a
+// for the fraction alpha of its length and on u_b for the rest. A law on the
+// original's controls (solver form), piecewise constant.
+ControlLaw chattering_law(const RelaxedOcp& relaxed, const DirectSolution& solution, int pieces);
+
+// The original problem integrated by CVODES under the chattering law: the
+// independent check of a relaxed optimum, since this is a control the
+// original problem admits. Its cost by Simpson's rule on every piece of
+// constant control; target_miss is the largest |m_i(tf) - target_i|.
+struct ChatteringCheck {
+  int pieces = 0, switches = 0;
+  CostSplit cost;
+  Eigen::VectorXd final_mean;
+  double target_miss = 0.0;
+};
+ChatteringCheck check_chattering(const RelaxedOcp& relaxed, const DirectSolution& solution,
+                                 int pieces);
+
 }  // namespace statlin

@@ -24,6 +24,14 @@ ControlLaw law_through_nodes(const std::vector<double>& s, const Eigen::MatrixXd
 }
 }  // namespace
 
+nlohmann::json cost_json(const CostSplit& cost) {
+  return {{"total", cost.total},
+          {"fuel", cost.fuel},
+          {"terminal_cov", cost.terminal_cov},
+          {"running_cov", cost.running_cov},
+          {"regularization", cost.regularization}};
+}
+
 ControlLaw control_law_of(const DirectSolution& solution) {
   return law_through_nodes(solution.s, solution.u, solution.control_interpolation);
 }
@@ -117,11 +125,7 @@ nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& sol,
   j["nodes"] = N;
   j["converged"] = sol.summary.converged;
   j["tf"] = sol.tf;
-  j["cost"] = {{"total", sol.cost.total},
-               {"fuel", sol.cost.fuel},
-               {"terminal_cov", sol.cost.terminal_cov},
-               {"running_cov", sol.cost.running_cov},
-               {"regularization", sol.cost.regularization}};
+  j["cost"] = cost_json(sol.cost);
   j["final_mean"] = to_json_array(ocp.mean(zf));
   j["final_std"] = to_json_array(ocp.covariance(zf).diagonal().cwiseMax(0.0).cwiseSqrt());
   j["iterations"] = sol.summary.iterations;
@@ -188,14 +192,19 @@ StoredSolution read_solution(const std::string& path) {
   StoredSolution s;
   try {
     s.problem = j.at("problem").get<std::string>();
-    if (j.value("relaxed", false))
-      throw InputError(path +
-                       ": a relaxed solution (solve --relaxed): its controls are pairs with a "
-                       "weight, which the original problem does not take");
+    s.relaxed = j.value("relaxed", false);
     s.config_toml = j.at("config_toml").get<std::string>();
     s.tf = j.at("tf").get<double>();
     const auto t = j.at("t").get<std::vector<double>>();
-    const auto u = j.at("u").get<std::vector<std::vector<double>>>();
+    auto u = j.at("u").get<std::vector<std::vector<double>>>();
+    if (s.relaxed)
+      // The dominant control (u_a where alpha >= 1/2, else u_b) of each node.
+      for (auto& row : u) {
+        if (row.size() % 2 != 1) throw InputError(path + ": a relaxed control has 2n+1 entries");
+        const std::size_t n = row.size() / 2;
+        const bool a = row.back() >= 0.5;
+        row = std::vector<double>(row.begin() + (a ? 0 : n), row.begin() + (a ? n : 2 * n));
+      }
     const auto z = j.at("z").get<std::vector<std::vector<double>>>();
     const int N = static_cast<int>(t.size());
     if (N < 2 || static_cast<int>(u.size()) != N || static_cast<int>(z.size()) != N || !(s.tf > 0))

@@ -39,11 +39,19 @@ nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& solution,
                              const SolutionChecks& checks, const std::string& problem,
                              const nlohmann::json& config, const std::string& config_toml);
 
+// The cost split as solution.json writes it (DESIGN.md §4).
+nlohmann::json cost_json(const CostSplit& cost);
+
 std::string solution_trajectory_csv(const Ocp& ocp, const DirectSolution& solution);
 
 // Reads back what `solution_json` wrote: the control law, tf and the config.
 struct StoredSolution {
   std::string problem, config_toml;
+  // A relaxed solution (solve --relaxed): `law` and `guess` carry its dominant
+  // control, u_a where alpha >= 1/2 and u_b elsewhere, a start for the
+  // original problem (the relaxed optima of Problem 7 have u_a = u_b wherever
+  // 0 < alpha < 1), but not the law that was optimised.
+  bool relaxed = false;
   double tf = 0.0;
   ControlLaw law;
   InitialGuess guess;  // states and controls on the nodes, for --init

@@ -9,6 +9,7 @@
 #include "cli_run.hpp"
 #include "direct/collocation.hpp"
 #include "direct/relaxation.hpp"
+#include "direct/solution_output.hpp"
 #include "registry.hpp"
 
 namespace statlin {
@@ -79,44 +80,60 @@ TEST(Relaxation, ConvexProblemHasNoRelaxationGap) {
   }
 }
 
-// Problem 7 (eps = 0.02, held controls): on the same grid the relaxed problem,
-// started from a finer classical solution, costs less than the classical one,
-// and it does so by mixing two different controls on some intervals: the
-// smooth saturation makes the set of (F, l) over u non-convex (thrust near
-// umax needs a saturated command, where the feedback gains act with slope
-// ~eps^2; alternating between a saturated and a band command beats every
-// command in between). Gains bounded by 0.05 (10x the classical optimum's)
-// because u_a is free where alpha = 0.
-TEST(Relaxation, SaturatedFeedbackHasARelaxationGap) {
-  const auto p = load_problem("powered_descent_saturated", {"gain_max=0.05"});
+// Problem 7 (eps = 0.02, held controls) on 40 nodes. Refined from the 40-node
+// classical optimum found from the default start, the 150-node one (the
+// paper's grid) starts a relaxed solve that ends 8% below that 40-node
+// optimum. The relaxed optimum does not chatter: wherever 0.05 < alpha < 0.95
+// the two controls coincide. So it is a classical control, a better local
+// minimum of the same 40-node NLP, which the classical solve started from it
+// confirms; and a CVODES integration of the relaxed law (chattering check)
+// agrees, so the NLP is not exploiting its grid (at 20 nodes, or from other
+// starts at 40, relaxed minima were found whose exact integration has 40-50
+// times the NLP's covariance). The relaxed problem bounds the gains by 0.05
+// (u_a is free where alpha = 0); the classical solutions' stay below 6e-3.
+TEST(Relaxation, EscapesALocalMinimumOfTheSaturatedFeedbackProblem) {
+  const auto p = load_problem("powered_descent_saturated", {});
   DirectOptions o;
   o.scheme = Scheme::trapezoidal_hold;
-  o.nodes = 20;
+  o.nodes = 40;
   const DirectSolution coarse = solve_collocation(p.ocp, o);
   ASSERT_TRUE(coarse.summary.converged) << coarse.summary.report();
-  o.nodes = 60;
+  o.nodes = 150;
   const InitialGuess from_coarse = initial_guess_from(coarse);
   const DirectSolution fine = solve_collocation(p.ocp, o, &from_coarse);
   ASSERT_TRUE(fine.summary.converged) << fine.summary.report();
-  o.nodes = 20;
-  const auto relaxed = std::make_shared<const RelaxedOcp>(p.ocp);
+  const int n = p.ocp->nu();
+  for (const DirectSolution* sol : {&coarse, &fine})
+    ASSERT_LT(sol->u.bottomRows(n - 2).cwiseAbs().maxCoeff(), 0.05);
+  o.nodes = 40;
+  const auto bounded = load_problem("powered_descent_saturated", {"gain_max=0.05"});
+  const auto relaxed = std::make_shared<const RelaxedOcp>(bounded.ocp);
   const InitialGuess g = relaxed_guess(*relaxed, initial_guess_from(fine), o.nodes);
   const DirectSolution r = solve_collocation(relaxed, o, &g);
   ASSERT_TRUE(r.summary.converged) << r.summary.report();
-  EXPECT_LT(r.cost.total, coarse.cost.total * (1 - 1e-3))
+  EXPECT_LT(r.cost.total, coarse.cost.total * (1 - 1e-2))
       << "relaxed " << r.cost.total << ", classical " << coarse.cost.total;
-  int mixed = 0;
-  const int n = p.ocp->nu();
-  for (int k = 0; k + 1 < o.nodes; ++k) {
+  InitialGuess dominant = initial_guess_from(r);
+  dominant.u.resize(n, r.u.cols());
+  for (int k = 0; k < r.u.cols(); ++k) {
     const double alpha = r.u(relaxed->alpha_index(), k);
-    const double gap = (r.u.col(k).head(n) - r.u.col(k).segment(n, n)).cwiseAbs().maxCoeff();
-    if (alpha > 0.05 && alpha < 0.95 && gap > 1e-3) ++mixed;
+    const Eigen::VectorXd ua = r.u.col(k).head(n), ub = r.u.col(k).segment(n, n);
+    if (alpha > 0.05 && alpha < 0.95)
+      EXPECT_LE((ua - ub).cwiseAbs().maxCoeff(), 1e-6 * std::max(1.0, ua.cwiseAbs().maxCoeff()))
+          << "interval " << k << " mixes two controls (alpha " << alpha << ")";
+    dominant.u.col(k) = alpha >= 0.5 ? ua : ub;
   }
-  EXPECT_GE(mixed, 1);
+  const DirectSolution classical = solve_collocation(p.ocp, o, &dominant);
+  ASSERT_TRUE(classical.summary.converged) << classical.summary.report();
+  EXPECT_NEAR(classical.cost.total, r.cost.total, 1e-6 * r.cost.total);
+  const ChatteringCheck c = check_chattering(*relaxed, r, 8);
+  EXPECT_NEAR(c.cost.total, r.cost.total, 5e-3 * r.cost.total);
+  EXPECT_LT(c.target_miss, 1.0);  // m and m/s: the 40-node grid's discretisation error
 }
 
-// `solve --relaxed` marks its files, which the original problem then refuses
-// with a one-line error (exit 2); only the direct method solves it.
+// `solve --relaxed` marks its files: the Monte Carlo refuses them with a
+// one-line error (exit 2), --init takes their dominant control; only the
+// direct method solves the relaxed problem.
 TEST(Relaxation, CliMarksRelaxedSolutionsAndRefusesToSampleThem) {
   TempDir dir;
   const auto solve = run_statlin(
@@ -130,6 +147,11 @@ TEST(Relaxation, CliMarksRelaxedSolutionsAndRefusesToSampleThem) {
   EXPECT_EQ(mc.code, 2);
   EXPECT_NE(mc.err.find("relaxed"), std::string::npos) << mc.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "mc/mc.json"));
+  EXPECT_TRUE(sol.contains("chattering")) << sol.dump();
+  const auto init = run_statlin({"solve", "double_integrator", "--nodes", "11", "--init",
+                                 dir / "r/solution.json", "--out", dir / "c"},
+                                dir);
+  EXPECT_EQ(init.code, 0) << init.err;
   const auto indirect = run_statlin(
       {"solve", "double_integrator", "--method", "indirect", "--relaxed", "--out", dir / "i"}, dir);
   EXPECT_EQ(indirect.code, 2);

@@ -175,6 +175,7 @@ Action add_solve_command(CLI::App& app) {
     int nodes = 0, max_iter = 3000, print_level = 0, arcs = 1, threads = 1;
     double max_wall = 600.0, tol = 1e-8;
     bool lbfgs = false, no_scaling = false, relaxed = false;
+    int chattering_pieces = 8;
     std::vector<std::string> overrides;
   };
   auto a = std::make_shared<Args>();
@@ -204,6 +205,9 @@ Action add_solve_command(CLI::App& app) {
                 "direct: the relaxed problem, controls (u_a, u_b, alpha) with the weighted "
                 "dynamics of chattering between them (a diagnostic: --init takes an original "
                 "solution)");
+  cmd->add_option("--chattering-pieces", a->chattering_pieces,
+                  "--relaxed: blocks per interval of the chattering control that checks the "
+                  "relaxed solution on the original problem");
   cmd->add_option("--set", a->overrides, "override a config key: key=value");
   cmd->add_option("--out", a->out, "output directory")->required();
   return [a] {
@@ -241,11 +245,14 @@ Action add_solve_command(CLI::App& app) {
       stored_init = read_solution(a->init);
       guess = start_guess(*stored_init, problem.entry.name, *problem.ocp, a->init);
     }
+    std::shared_ptr<const RelaxedOcp> relaxed_ocp;
     if (a->relaxed) {
       if (a->method != "direct") throw InputError("--relaxed needs --method direct");
+      if (a->chattering_pieces < 1) throw InputError("--chattering-pieces must be at least 1");
       const auto relaxed = std::make_shared<const RelaxedOcp>(problem.ocp);
       if (guess) guess = relaxed_guess(*relaxed, *guess, options.nodes);
       problem.ocp = relaxed;
+      relaxed_ocp = relaxed;
     }
     const InitialGuess* start = guess ? &*guess : nullptr;
     DirectSolution sol;
@@ -284,7 +291,21 @@ Action add_solve_command(CLI::App& app) {
       sol = solve_single_shooting_nlopt(problem.ocp, options.nodes - 1, 1e-10, a->max_iter, start);
     }
     const std::filesystem::path dir(a->out);
-    write_solution_files(dir, problem, sol, indirect_json);
+    nlohmann::json extra;
+    if (relaxed_ocp && sol.summary.converged) {
+      // The relaxed optimum as a control of the original problem, integrated.
+      const ChatteringCheck c = check_chattering(*relaxed_ocp, sol, a->chattering_pieces);
+      extra["chattering"] = {{"pieces", c.pieces},
+                             {"switches", c.switches},
+                             {"cost", cost_json(c.cost)},
+                             {"final_mean", to_json_array(c.final_mean)},
+                             {"target_miss", c.target_miss}};
+      std::printf(
+          "chattering check (%d pieces per interval, %d switches): cost %.10g, target "
+          "missed by %.3g\n",
+          c.pieces, c.switches, c.cost.total, c.target_miss);
+    }
+    write_solution_files(dir, problem, sol, indirect_json, extra);
     std::cout << sol.summary.report() << "\n";
     std::printf(
         "tf %.6g s, cost %.10g (fuel %.6g, terminal cov %.6g, running cov %.6g, regularization "

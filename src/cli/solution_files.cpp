@@ -83,7 +83,7 @@ IndirectGuess indirect_guess(const StoredSolution& stored, const Eigen::MatrixXd
 
 nlohmann::json write_solution_files(const std::filesystem::path& dir,
                                     const ProblemInstance& problem, const DirectSolution& solution,
-                                    const nlohmann::json& indirect) {
+                                    const nlohmann::json& indirect, const nlohmann::json& extra) {
   if (solution.s.size() < 2) {
     // Nothing to sample (an indirect solve whose final extremal could not be
     // integrated): the diagnostics still go to solution.json, without a
@@ -112,6 +112,8 @@ nlohmann::json write_solution_files(const std::filesystem::path& dir,
   nlohmann::json j = solution_json(*problem.ocp, solution, checks, problem.entry.name,
                                    problem.config.to_json(), problem.config.to_toml());
   if (!indirect.is_null()) j["indirect"] = indirect;
+  if (extra.is_object())
+    for (const auto& [key, value] : extra.items()) j[key] = value;
   ensure_directory(dir.string());
   write_file_atomically((dir / "solution.json").string(), j.dump(2) + "\n");
   write_file_atomically((dir / "trajectory.csv").string(),
@@ -123,6 +125,11 @@ MonteCarloFiles write_monte_carlo_files(const std::string& solution_path,
                                         const MonteCarloOptions& options,
                                         const std::filesystem::path& dir) {
   const StoredSolution stored = read_solution(solution_path);
+  if (stored.relaxed)
+    throw InputError(solution_path +
+                     ": a relaxed solution (solve --relaxed): its law chatters between two "
+                     "controls, which the Monte Carlo does not sample (its `chattering` block "
+                     "has the check on the original problem)");
   const ProblemInstance solver_form = load_problem_from_toml(stored.config_toml, solution_path);
   MonteCarloFiles f{in_exported_form(solver_form), {}, {}, {}};
   const Ocp& ocp = *f.problem.ocp;

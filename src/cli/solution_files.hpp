@@ -38,10 +38,12 @@ Scheme collocation_scheme(const Config& config, const std::string& flag);
 IndirectGuess indirect_guess(const StoredSolution& stored, const Eigen::MatrixXd& u,
                              const std::string& path, int arcs);
 
-// Writes both files into `dir` (created if needed) and returns solution.json's content.
+// Writes both files into `dir` (created if needed) and returns solution.json's
+// content; `extra` (an object) adds top-level blocks, e.g. `chattering`.
 nlohmann::json write_solution_files(const std::filesystem::path& dir,
                                     const ProblemInstance& problem, const DirectSolution& solution,
-                                    const nlohmann::json& indirect = nullptr);
+                                    const nlohmann::json& indirect = nullptr,
+                                    const nlohmann::json& extra = nullptr);
 
 // The Monte Carlo check of a stored solution: its law (exported_law: the
 // solver's interpolation) on the true SDE, beside the SL re-integrated by

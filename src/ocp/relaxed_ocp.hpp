@@ -25,6 +25,7 @@ class RelaxedOcp final : public Ocp {
   explicit RelaxedOcp(std::shared_ptr<const Ocp> original);
 
   const Ocp& original() const { return *ocp_; }
+  const std::shared_ptr<const Ocp>& original_ptr() const { return ocp_; }
   int alpha_index() const { return 2 * n_; }
   // (u, u, 1/2): a relaxed control with the original's dynamics, to start from
   // an original solution. (At alpha = 1 the optimiser would see no gradient
