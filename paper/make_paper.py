@@ -91,6 +91,41 @@ def fmt(x, digits=4):
 
 # ---- per problem: the three methods and the Monte Carlo checks -----------------------
 
+# Local minima of the feedback problems (README, "Local minima and the relaxed
+# problem"): the relaxed problem on the coarse grid, started from the paper-grid
+# solution, the classical coarse solve from its dominant control and the refinement
+# from there; the lower of the two paper-grid optima is kept as `direct`, and both
+# are reported. The relaxed problem bounds the gains by 0.05 (u_a is free where
+# alpha = 0; the classical optima's gains stay below 6e-3).
+
+def relaxation_escape(key, d, s, direct, solve):
+    n0 = s["coarse_nodes"]
+    relaxed = solve("direct", ["--nodes", n0, "--relaxed", "--set", "gain_max=0.05", "--init",
+                               os.path.join(d, "direct", "solution.json")], "relaxed-coarse")
+    record = {"default_cost": direct["cost"]["total"], "default_tf": direct["tf"]}
+    if relaxed and relaxed["converged"]:
+        record.update(relaxed_cost=relaxed["cost"]["total"],
+                      chattering_cost=relaxed["chattering"]["cost"]["total"],
+                      chattering_miss=relaxed["chattering"]["target_miss"])
+        again = solve("direct", ["--nodes", n0, "--init",
+                                 os.path.join(d, "relaxed-coarse", "solution.json")],
+                      "escape-coarse")
+        if again and again["converged"]:
+            record["coarse_cost"] = again["cost"]["total"]
+            fine = solve("direct", ["--nodes", s["nodes"], "--init",
+                                    os.path.join(d, "escape-coarse", "solution.json")], "escape")
+            if fine and fine["converged"]:
+                record.update(escape_cost=fine["cost"]["total"], escape_tf=fine["tf"])
+                if fine["cost"]["total"] < direct["cost"]["total"]:
+                    shutil.move(os.path.join(d, "direct"), os.path.join(d, "direct-default"))
+                    shutil.copytree(os.path.join(d, "escape"), os.path.join(d, "direct"))
+                    direct = fine
+    record["kept"] = "escape" if direct is not None and direct["cost"]["total"] == record.get(
+        "escape_cost") else "default"
+    with open(os.path.join(d, "escape.json"), "w") as f:
+        json.dump(record, f, indent=1)
+    return direct
+
 def problem_pipeline(key, problem, out, s, log):
     d = os.path.join(out, "runs", key)
     os.makedirs(d, exist_ok=True)
@@ -113,6 +148,8 @@ def problem_pipeline(key, problem, out, s, log):
         solve("direct", ["--nodes", s["coarse_nodes"]], "direct-coarse")
         coarse = ["--init", os.path.join(d, "direct-coarse", "solution.json")]
     direct = solve("direct", ["--nodes", s["nodes"]] + coarse, "direct")
+    if coarse and direct and direct["converged"]:
+        direct = relaxation_escape(key, d, s, direct, solve)
     methods = [("direct", direct, "direct")]
     # Multiple shooting and the indirect method on the open-loop problem only:
     # on the feedback problems an IPOPT iteration of multiple shooting costs
@@ -404,6 +441,34 @@ def write_table(out, rows):
     return text
 
 
+def local_minima_section(out, s):
+    rows = []
+    for key, _, label, _, _ in PROBLEMS:
+        path = os.path.join(out, "runs", key, "escape.json")
+        if os.path.exists(path):
+            e = load(path)
+            rows.append("| %s | %s | %s | %s | %s (%s m) | %s | %s | %s |" % (
+                label, fmt(e["default_cost"], 7), fmt(e["default_tf"], 5),
+                fmt(e.get("relaxed_cost"), 7), fmt(e.get("chattering_cost"), 7),
+                fmt(e.get("chattering_miss"), 2), fmt(e.get("coarse_cost"), 7),
+                fmt(e.get("escape_cost"), 7), e["kept"]))
+    if not rows:
+        return []
+    n0, n = s["coarse_nodes"], s["nodes"]
+    return ["## Local minima and the relaxed problem", "",
+            "The feedback NLPs have local minima. From the default start (%d nodes, then %d) "
+            "the relaxed problem on %d nodes (controls (u_a, u_b, alpha), the dynamics of "
+            "chattering between them; gains bounded by 0.05) is solved from the %d-node "
+            "solution; its law, as a classical control chattering with 8 blocks per interval, "
+            "is integrated by CVODES on the original problem (the check); the classical "
+            "%d-node solve from its dominant control and the refinement to %d nodes follow. "
+            "The lower %d-node optimum is the table's `direct` solution." % (
+                n0, n, n0, n, n0, n, n),
+            "", "| problem | default cost (%d) | tf (s) | relaxed (%d) | chattering check (target "
+            "miss) | classical from it (%d) | escape (%d) | kept |" % (n, n0, n0, n),
+            "|---|---|---|---|---|---|---|---|"] + rows + [""]
+
+
 def write_report(out, s, reduced, table, paths, access, alternatives, wall, times):
     def correlations(name):
         steps = [x for x in paths.get(name, {}).get("steps", []) if "mc_max_rel_err_mean" in x]
@@ -492,8 +557,8 @@ def write_report(out, s, reduced, table, paths, access, alternatives, wall, time
              "`feedback_form = absolute` solves in the absolute form.",
              "- **Weights** of Problems 7 and 8: Q_scale 1e-3 and gain_penalty 1e8 (printed: 1 "
              "and 1, with which the gains grow without bound).", "",
-             "Measured on %d nodes:" % s["alt_nodes"], "", alternatives, "",
-             "## Continuation paths", ""]
+             "Measured on %d nodes:" % s["alt_nodes"], "", alternatives, ""] + \
+        local_minima_section(out, s) + ["## Continuation paths", ""]
     for name, p in paths.items():
         steps = p.get("steps", [])
         lines.append("- `%s` on %s: %s, %d steps accepted, %d rejected%s." % (
