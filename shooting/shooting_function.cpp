@@ -16,6 +16,13 @@ namespace statlin {
 
 namespace {
 
+std::string format_time(double t) {
+  std::ostringstream s;
+  s.precision(6);
+  s << t;
+  return s.str();
+}
+
 // What the CVODES callbacks of one arc see. The control u*(Y) is cached with
 // the Y it belongs to (CVODES evaluates the right-hand side, its Jacobian and
 // the sensitivity right-hand side at the same Y), and so is the flow Jacobian.
@@ -29,6 +36,7 @@ struct FlowCallback {
   Eigen::VectorXd u_at, J_at, dY;
   bool u_valid = false, J_valid = false;
   Eigen::MatrixXd J;  // dY'/dY per unit time, at J_at
+  std::optional<std::chrono::steady_clock::time_point> deadline;
   // The last recoverable failure inside a callback, and a fatal one.
   std::string failure;
   double failure_s = std::nan("");
@@ -75,6 +83,11 @@ int guarded(FlowCallback& c, double s, Body body) {
 
 int flow_rhs(realtype s, N_Vector y, N_Vector ydot, void* user) {
   auto& c = *static_cast<FlowCallback*>(user);
+  if (c.deadline && std::chrono::steady_clock::now() > *c.deadline) {
+    c.fatal = std::make_exception_ptr(SolverError(
+        "wall-time limit reached inside an integration (t = " + format_time(s * c.tf) + " s)"));
+    return -1;
+  }
   return guarded(c, s, [&] {
     const double* Y = N_VGetArrayPointer(y);
     double* out = N_VGetArrayPointer(ydot);
@@ -125,13 +138,6 @@ void error_handler(int, const char* module, const char* function, char* msg, voi
 
 void check(int flag, const char* call) {
   if (flag < 0) throw SolverError(std::string("CVODES set-up failed in ") + call);
-}
-
-std::string format_time(double t) {
-  std::ostringstream s;
-  s.precision(6);
-  s << t;
-  return s.str();
 }
 
 }  // namespace
@@ -311,6 +317,7 @@ long integrate_arc(const ShootingOptions& options, SUNContext ctx, FlowCallback&
   cb.failure.clear();
   cb.failure_s = std::nan("");
   cb.cvodes_message.clear();
+  cb.deadline = options.deadline;
   double s_now = request.s0;
   for (double target : request.outputs) {
     if (target > s_now) {

@@ -20,6 +20,7 @@
 // A ShootingFunction is the "data" of the Crocoddyl split: it owns its CVODES
 // workspace and the control warm starts, one per thread; the Ocp is shared.
 #include <Eigen/Dense>
+#include <chrono>
 #include <memory>
 #include <optional>
 #include <string>
@@ -50,6 +51,11 @@ struct ShootingOptions {
   double sensitivity_rtol = 1e-8;
   // The control maximisation; by default the one the problem declares.
   std::optional<ControlMaximisation> maximisation;
+  // Past this time an integration stops with SolverError: one evaluation of
+  // S on Problem 7 has taken minutes (a Newton maximisation with the AD
+  // Hessian at every right-hand side), so a wall-time limit checked between
+  // evaluations alone is not one.
+  std::optional<std::chrono::steady_clock::time_point> deadline;
 };
 
 // An extremal sampled on a grid (for output, diagnostics and tests). Arcs are
@@ -104,6 +110,9 @@ class ShootingFunction {
 
   // The integration tolerances (e.g. tightened for a final Newton polish).
   void set_tolerances(double rtol, double atol);
+  void set_deadline(std::optional<std::chrono::steady_clock::time_point> deadline) {
+    options_.deadline = deadline;
+  }
 
   // The natural magnitudes of the unknowns, from which the integration's
   // absolute tolerances and the sensitivities' error weights are set.

@@ -155,6 +155,28 @@ TEST(IndirectShooting, AnalyticExtremalOfTheDoubleIntegratorIsARoot) {
   }
 }
 
+// A deadline stops an integration from inside (an evaluation of S on Problem
+// 7 has taken minutes), with a SolverError the Newton solve reports; cleared,
+// the same evaluation succeeds.
+TEST(IndirectShooting, DeadlineStopsAnIntegrationFromInside) {
+  const auto p = load_problem("double_integrator", {});
+  const DoubleIntegrator model(p.config);
+  const auto exact = model.analytic_solution(1.0);
+  ShootingFunction shooting(p.ocp, tight(1));
+  const Eigen::VectorXd x = shooting.unknowns(exact.costate(0.0), 1.0);
+  Eigen::VectorXd S;
+  shooting.set_deadline(std::chrono::steady_clock::now() - std::chrono::seconds(1));
+  try {
+    shooting.evaluate(x, S);
+    ADD_FAILURE() << "no SolverError past the deadline";
+  } catch (const SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("wall-time limit"), std::string::npos) << e.what();
+  }
+  shooting.set_deadline(std::nullopt);
+  shooting.evaluate(x, S);
+  EXPECT_LE(S.cwiseAbs().maxCoeff(), 1e-10);
+}
+
 TEST(IndirectShooting, JacobianMatchesFiniteDifferencesOnTheDoubleIntegrator) {
   for (bool free_tf : {false, true}) {
     const auto p = load_problem("double_integrator",
