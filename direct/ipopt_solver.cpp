@@ -214,6 +214,7 @@ NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
                       options.user_scaling ? "user-scaling" : "gradient-based");
   opt->SetStringValue("mu_strategy", "adaptive");
   opt->SetIntegerValue("mumps_pivot_order", options.mumps_pivot_order);
+  opt->SetNumericValue("bound_relax_factor", options.bound_relax_factor);
   if (warm != nullptr) {
     // Near a solution: keep the iterate where it is and start with a small
     // barrier parameter, or IPOPT walks away from the start it was given.

@@ -129,6 +129,14 @@ ChatteringCheck check_chattering(const RelaxedOcp& relaxed, const DirectSolution
   ChatteringCheck c;
   c.pieces = pieces;
   c.switches = K - 1;
+  const int n = ocp.nu();
+  for (Eigen::Index k = 0; k + 1 < solution.u.cols(); ++k) {
+    const double alpha = solution.u(relaxed.alpha_index(), k);
+    const Eigen::VectorXd ua = solution.u.col(k).head(n), ub = solution.u.col(k).segment(n, n);
+    if (alpha > 0.01 && alpha < 0.99 &&
+        (ua - ub).cwiseAbs().maxCoeff() > 1e-6 * std::max(1.0, ua.cwiseAbs().maxCoeff()))
+      ++c.mixed_intervals;
+  }
   c.cost = cost_split(ocp, solution.tf, tr.z, uq, w);
   c.final_mean = ocp.mean(tr.z.col(tr.z.cols() - 1).data());
   for (const auto& t : ocp.data().target)

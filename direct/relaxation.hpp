@@ -30,6 +30,9 @@ ControlLaw chattering_law(const RelaxedOcp& relaxed, const DirectSolution& solut
 // constant control; target_miss is the largest |m_i(tf) - target_i|.
 struct ChatteringCheck {
   int pieces = 0, switches = 0;
+  // Intervals whose two controls differ (by more than 1e-6 relative) with
+  // both weighted (0.01 < alpha < 0.99): where the relaxed law really mixes.
+  int mixed_intervals = 0;
   CostSplit cost;
   Eigen::VectorXd final_mean;
   double target_miss = 0.0;

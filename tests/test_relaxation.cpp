@@ -68,6 +68,7 @@ TEST(Relaxation, ConvexProblemHasNoRelaxationGap) {
   InitialGuess g = relaxed_guess(*relaxed, initial_guess_from(original), o.nodes);
   g.u.row(0).array() += 1.0;
   g.u.row(1).array() -= 1.0;
+  o.ipopt.bound_relax_factor = 0.0;
   const DirectSolution r = solve_collocation(relaxed, o, &g);
   ASSERT_TRUE(r.summary.converged) << r.summary.report();
   EXPECT_NEAR(r.cost.total, original.cost.total, 1e-7 * original.cost.total);
@@ -82,15 +83,15 @@ TEST(Relaxation, ConvexProblemHasNoRelaxationGap) {
 
 // Problem 7 (eps = 0.02, held controls) on 40 nodes. Refined from the 40-node
 // classical optimum found from the default start, the 150-node one (the
-// paper's grid) starts a relaxed solve that ends 8% below that 40-node
-// optimum. The relaxed optimum does not chatter: wherever 0.05 < alpha < 0.95
-// the two controls coincide. So it is a classical control, a better local
-// minimum of the same 40-node NLP, which the classical solve started from it
-// confirms; and a CVODES integration of the relaxed law (chattering check)
-// agrees, so the NLP is not exploiting its grid (at 20 nodes, or from other
-// starts at 40, relaxed minima were found whose exact integration has 40-50
-// times the NLP's covariance). The relaxed problem bounds the gains by 0.05
-// (u_a is free where alpha = 0); the classical solutions' stay below 6e-3.
+// paper's grid) starts a relaxed solve that ends more than 1% below that
+// 40-node optimum, and the classical solve from the relaxed solution's
+// dominant control (u_a where alpha >= 1/2) too: a better local minimum of
+// the same NLP. A CVODES integration of the relaxed law as a chattering
+// classical control (the check) agrees with the relaxed NLP, so it is not
+// exploiting its grid (at 20 nodes, or from other starts at 40, relaxed
+// minima were found whose exact integration has 40-50 times the NLP's
+// covariance). The relaxed problem bounds the gains by 0.05 (u_a is free
+// where alpha = 0); the classical solutions' stay below 6e-3.
 TEST(Relaxation, EscapesALocalMinimumOfTheSaturatedFeedbackProblem) {
   const auto p = load_problem("powered_descent_saturated", {});
   DirectOptions o;
@@ -109,23 +110,24 @@ TEST(Relaxation, EscapesALocalMinimumOfTheSaturatedFeedbackProblem) {
   const auto bounded = load_problem("powered_descent_saturated", {"gain_max=0.05"});
   const auto relaxed = std::make_shared<const RelaxedOcp>(bounded.ocp);
   const InitialGuess g = relaxed_guess(*relaxed, initial_guess_from(fine), o.nodes);
-  const DirectSolution r = solve_collocation(relaxed, o, &g);
+  DirectOptions ro = o;
+  ro.ipopt.bound_relax_factor = 0.0;  // as solve --relaxed: see IpoptOptions
+  const DirectSolution r = solve_collocation(relaxed, ro, &g);
   ASSERT_TRUE(r.summary.converged) << r.summary.report();
+  // IPOPT's objective is the cost at the point it returns (with its bounds
+  // relaxed by 1e-8, alpha went negative under costs of ~1e9 and the two
+  // differed by 0.2%).
+  EXPECT_NEAR(r.summary.objective, r.cost.total, 1e-9 * r.cost.total);
   EXPECT_LT(r.cost.total, coarse.cost.total * (1 - 1e-2))
       << "relaxed " << r.cost.total << ", classical " << coarse.cost.total;
   InitialGuess dominant = initial_guess_from(r);
   dominant.u.resize(n, r.u.cols());
-  for (int k = 0; k < r.u.cols(); ++k) {
-    const double alpha = r.u(relaxed->alpha_index(), k);
-    const Eigen::VectorXd ua = r.u.col(k).head(n), ub = r.u.col(k).segment(n, n);
-    if (alpha > 0.05 && alpha < 0.95)
-      EXPECT_LE((ua - ub).cwiseAbs().maxCoeff(), 1e-6 * std::max(1.0, ua.cwiseAbs().maxCoeff()))
-          << "interval " << k << " mixes two controls (alpha " << alpha << ")";
-    dominant.u.col(k) = alpha >= 0.5 ? ua : ub;
-  }
+  for (int k = 0; k < r.u.cols(); ++k)
+    dominant.u.col(k) = r.u.col(k).segment(r.u(relaxed->alpha_index(), k) >= 0.5 ? 0 : n, n);
   const DirectSolution classical = solve_collocation(p.ocp, o, &dominant);
   ASSERT_TRUE(classical.summary.converged) << classical.summary.report();
-  EXPECT_NEAR(classical.cost.total, r.cost.total, 1e-6 * r.cost.total);
+  EXPECT_LT(classical.cost.total, coarse.cost.total * (1 - 1e-2))
+      << "classical from the relaxed solution " << classical.cost.total;
   const ChatteringCheck c = check_chattering(*relaxed, r, 8);
   EXPECT_NEAR(c.cost.total, r.cost.total, 5e-3 * r.cost.total);
   EXPECT_LT(c.target_miss, 1.0);  // m and m/s: the 40-node grid's discretisation error

@@ -253,6 +253,7 @@ Action add_solve_command(CLI::App& app) {
       if (guess) guess = relaxed_guess(*relaxed, *guess, options.nodes);
       problem.ocp = relaxed;
       relaxed_ocp = relaxed;
+      options.ipopt.bound_relax_factor = 0.0;  // see IpoptOptions
     }
     const InitialGuess* start = guess ? &*guess : nullptr;
     DirectSolution sol;
@@ -297,6 +298,7 @@ Action add_solve_command(CLI::App& app) {
       const ChatteringCheck c = check_chattering(*relaxed_ocp, sol, a->chattering_pieces);
       extra["chattering"] = {{"pieces", c.pieces},
                              {"switches", c.switches},
+                             {"mixed_intervals", c.mixed_intervals},
                              {"cost", cost_json(c.cost)},
                              {"final_mean", to_json_array(c.final_mean)},
                              {"target_miss", c.target_miss}};
