@@ -106,7 +106,8 @@ def relaxation_escape(key, d, s, direct, solve):
     if relaxed and relaxed["converged"]:
         record.update(relaxed_cost=relaxed["cost"]["total"],
                       chattering_cost=relaxed["chattering"]["cost"]["total"],
-                      chattering_miss=relaxed["chattering"]["target_miss"])
+                      chattering_miss=relaxed["chattering"]["target_miss"],
+                      mixed_intervals=relaxed["chattering"]["mixed_intervals"])
         again = solve("direct", ["--nodes", n0, "--init",
                                  os.path.join(d, "relaxed-coarse", "solution.json")],
                       "escape-coarse")
@@ -447,11 +448,11 @@ def local_minima_section(out, s):
         path = os.path.join(out, "runs", key, "escape.json")
         if os.path.exists(path):
             e = load(path)
-            rows.append("| %s | %s | %s | %s | %s (%s m) | %s | %s | %s |" % (
+            rows.append("| %s | %s | %s | %s | %s | %s (%s m) | %s | %s | %s |" % (
                 label, fmt(e["default_cost"], 7), fmt(e["default_tf"], 5),
-                fmt(e.get("relaxed_cost"), 7), fmt(e.get("chattering_cost"), 7),
-                fmt(e.get("chattering_miss"), 2), fmt(e.get("coarse_cost"), 7),
-                fmt(e.get("escape_cost"), 7), e["kept"]))
+                fmt(e.get("relaxed_cost"), 7), e.get("mixed_intervals", "-"),
+                fmt(e.get("chattering_cost"), 7), fmt(e.get("chattering_miss"), 2),
+                fmt(e.get("coarse_cost"), 7), fmt(e.get("escape_cost"), 7), e["kept"]))
     if not rows:
         return []
     n0, n = s["coarse_nodes"], s["nodes"]
@@ -464,9 +465,10 @@ def local_minima_section(out, s):
             "%d-node solve from its dominant control and the refinement to %d nodes follow. "
             "The lower %d-node optimum is the table's `direct` solution." % (
                 n0, n, n0, n, n0, n, n),
-            "", "| problem | default cost (%d) | tf (s) | relaxed (%d) | chattering check (target "
-            "miss) | classical from it (%d) | escape (%d) | kept |" % (n, n0, n0, n),
-            "|---|---|---|---|---|---|---|---|"] + rows + [""]
+            "", "| problem | default cost (%d) | tf (s) | relaxed (%d) | intervals mixing two "
+            "controls | chattering check (target miss) | classical from it (%d) | escape (%d) | "
+            "kept |" % (n, n0, n0, n),
+            "|---|---|---|---|---|---|---|---|---|"] + rows + [""]
 
 
 def write_report(out, s, reduced, table, paths, access, alternatives, wall, times):
