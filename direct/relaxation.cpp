@@ -23,7 +23,10 @@ InitialGuess relaxed_guess(const RelaxedOcp& relaxed, const InitialGuess& origin
   }
   Eigen::VectorXd spread =
       (U.colwise() - U.rowwise().mean()).rowwise().norm() / std::sqrt(static_cast<double>(M - 1));
-  spread = spread.cwiseMax(1e-12);
+  // Floored relative to each control's size, so that a control resting near 0
+  // (an unused gain at 1e-9) does not split intervals on its noise.
+  for (int i = 0; i < n; ++i)
+    spread(i) = std::max(spread(i), 1e-6 * std::max(1.0, U.row(i).cwiseAbs().maxCoeff()));
   auto distance = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
     return (a - b).cwiseQuotient(spread).norm();
   };
@@ -77,13 +80,20 @@ ControlLaw chattering_law(const RelaxedOcp& relaxed, const DirectSolution& solut
   const int n = relaxed.original().nu(), N = static_cast<int>(solution.s.size());
   if (pieces < 1 || N < 2 || solution.u.rows() != relaxed.nu())
     throw InputError("chattering law: needs a relaxed solution and at least one piece");
+  if (solution.control_interpolation != Interpolation::piecewise_constant)
+    throw InputError("chattering law: needs controls held on each interval (trapezoidal-hold)");
   ControlLaw law;
   law.interpolation = Interpolation::piecewise_constant;
   std::vector<Eigen::VectorXd> values;
   law.knots.push_back(0.0);
   auto piece = [&](double end, const Eigen::VectorXd& u) {
-    // A piece shorter than rounding is dropped (alpha at 0 or 1).
+    // A piece shorter than rounding is dropped (alpha at 0 or 1), one equal to
+    // the last is merged into it: knots are switches.
     if (end - law.knots.back() <= 1e-12) return;
+    if (!values.empty() && values.back() == u) {
+      law.knots.back() = end;
+      return;
+    }
     law.knots.push_back(end);
     values.push_back(u);
   };

@@ -103,11 +103,13 @@ def relaxation_escape(key, d, s, direct, solve):
     relaxed = solve("direct", ["--nodes", n0, "--relaxed", "--set", "gain_max=0.05", "--init",
                                os.path.join(d, "direct", "solution.json")], "relaxed-coarse")
     record = {"default_cost": direct["cost"]["total"], "default_tf": direct["tf"]}
+    record["kept"] = "default"
     if relaxed and relaxed["converged"]:
+        check = relaxed.get("chattering", {})
         record.update(relaxed_cost=relaxed["cost"]["total"],
-                      chattering_cost=relaxed["chattering"]["cost"]["total"],
-                      chattering_miss=relaxed["chattering"]["target_miss"],
-                      mixed_intervals=relaxed["chattering"]["mixed_intervals"])
+                      chattering_cost=check.get("cost", {}).get("total"),
+                      chattering_miss=check.get("target_miss"),
+                      mixed_intervals=check.get("mixed_intervals", "-"))
         again = solve("direct", ["--nodes", n0, "--init",
                                  os.path.join(d, "relaxed-coarse", "solution.json")],
                       "escape-coarse")
@@ -118,11 +120,11 @@ def relaxation_escape(key, d, s, direct, solve):
             if fine and fine["converged"]:
                 record.update(escape_cost=fine["cost"]["total"], escape_tf=fine["tf"])
                 if fine["cost"]["total"] < direct["cost"]["total"]:
+                    shutil.rmtree(os.path.join(d, "direct-default"), ignore_errors=True)
                     shutil.move(os.path.join(d, "direct"), os.path.join(d, "direct-default"))
                     shutil.copytree(os.path.join(d, "escape"), os.path.join(d, "direct"))
                     direct = fine
-    record["kept"] = "escape" if direct is not None and direct["cost"]["total"] == record.get(
-        "escape_cost") else "default"
+                    record["kept"] = "escape"
     with open(os.path.join(d, "escape.json"), "w") as f:
         json.dump(record, f, indent=1)
     return direct

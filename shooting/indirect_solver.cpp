@@ -440,8 +440,10 @@ IndirectSolution solve_indirect(std::shared_ptr<const Ocp> ocp, const IndirectGu
   shooting.set_typical_magnitudes(x0);
 
   ShootingSystem system(shooting);
-  shooting.set_deadline(t0 + std::chrono::duration_cast<Clock::duration>(
-                                 std::chrono::duration<double>(options.newton.max_wall_s)));
+  // Clamped: beyond ~9e9 s the cast to nanoseconds would overflow.
+  const double wall_s = std::min(options.newton.max_wall_s, 1e7);
+  shooting.set_deadline(
+      t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(wall_s)));
   NewtonResult r = solve_nonlinear_system(system, x0, options.newton);
   if (!r.summary.converged && options.refine_integration && r.residual.size() == x0.size() &&
       r.summary.scaled_residual <= 1e3 * options.newton.tolerance) {
@@ -489,8 +491,8 @@ IndirectSolution solve_indirect(std::shared_ptr<const Ocp> ocp, const IndirectGu
   // The final extremal gets a budget of its own (a quarter of the limit, at
   // least 10 s): an iterate stopped by the limit is still written out.
   shooting.set_deadline(Clock::now() +
-                        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-                            std::max(10.0, 0.25 * options.newton.max_wall_s))));
+                        std::chrono::duration_cast<Clock::duration>(
+                            std::chrono::duration<double>(std::max(10.0, 0.25 * wall_s))));
   try {
     sol.extremal = shooting.extremal(r.x, options.output_points_per_arc);
     sol.cost =

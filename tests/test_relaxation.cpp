@@ -158,6 +158,12 @@ TEST(Relaxation, CliMarksRelaxedSolutionsAndRefusesToSampleThem) {
       {"solve", "double_integrator", "--method", "indirect", "--relaxed", "--out", dir / "i"}, dir);
   EXPECT_EQ(indirect.code, 2);
   EXPECT_NE(indirect.err.find("--relaxed"), std::string::npos) << indirect.err;
+  // The chattering check needs held controls: another scheme is refused.
+  const auto trapezoid = run_statlin(
+      {"solve", "double_integrator", "--relaxed", "--scheme", "trapezoidal", "--out", dir / "t"},
+      dir);
+  EXPECT_EQ(trapezoid.code, 2);
+  EXPECT_NE(trapezoid.err.find("trapezoidal-hold"), std::string::npos) << trapezoid.err;
 }
 
 }  // namespace

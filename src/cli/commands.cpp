@@ -249,6 +249,10 @@ Action add_solve_command(CLI::App& app) {
     if (a->relaxed) {
       if (a->method != "direct") throw InputError("--relaxed needs --method direct");
       if (a->chattering_pieces < 1) throw InputError("--chattering-pieces must be at least 1");
+      // The relaxed law must be a held control to be realised by chattering.
+      if (!a->scheme.empty() && options.scheme != Scheme::trapezoidal_hold)
+        throw InputError("--relaxed needs --scheme trapezoidal-hold (its default)");
+      options.scheme = Scheme::trapezoidal_hold;
       const auto relaxed = std::make_shared<const RelaxedOcp>(problem.ocp);
       if (guess) guess = relaxed_guess(*relaxed, *guess, options.nodes);
       problem.ocp = relaxed;
@@ -295,17 +299,23 @@ Action add_solve_command(CLI::App& app) {
     nlohmann::json extra;
     if (relaxed_ocp && sol.summary.converged) {
       // The relaxed optimum as a control of the original problem, integrated.
-      const ChatteringCheck c = check_chattering(*relaxed_ocp, sol, a->chattering_pieces);
-      extra["chattering"] = {{"pieces", c.pieces},
-                             {"switches", c.switches},
-                             {"mixed_intervals", c.mixed_intervals},
-                             {"cost", cost_json(c.cost)},
-                             {"final_mean", to_json_array(c.final_mean)},
-                             {"target_miss", c.target_miss}};
-      std::printf(
-          "chattering check (%d pieces per interval, %d switches): cost %.10g, target "
-          "missed by %.3g\n",
-          c.pieces, c.switches, c.cost.total, c.target_miss);
+      // A check that fails is recorded; the solution is still written.
+      try {
+        const ChatteringCheck c = check_chattering(*relaxed_ocp, sol, a->chattering_pieces);
+        extra["chattering"] = {{"pieces", c.pieces},
+                               {"switches", c.switches},
+                               {"mixed_intervals", c.mixed_intervals},
+                               {"cost", cost_json(c.cost)},
+                               {"final_mean", to_json_array(c.final_mean)},
+                               {"target_miss", c.target_miss}};
+        std::printf(
+            "chattering check (%d pieces per interval, %d switches, %d intervals mixing "
+            "two controls): cost %.10g, target missed by %.3g\n",
+            c.pieces, c.switches, c.mixed_intervals, c.cost.total, c.target_miss);
+      } catch (const std::exception& e) {
+        extra["chattering"] = {{"error", e.what()}};
+        std::cerr << "statlin: the chattering check failed: " << e.what() << "\n";
+      }
     }
     write_solution_files(dir, problem, sol, indirect_json, extra);
     std::cout << sol.summary.report() << "\n";

@@ -137,7 +137,7 @@ void RelaxedOcp::relaxed_hessian(const double* z, const double* u, double a, con
   for (int branch = 0; branch < 2; ++branch) {
     const double* ub = u + branch * n_;
     const double w = branch == 0 ? alpha : 1 - alpha;
-    const double* rb = nc == 0 ? zero_rho.data() : rho + branch * nc;
+    const double* rb = nc == 0 || rho == nullptr ? zero_rho.data() : rho + branch * nc;
     const VectorXd wmu = w * m;
     MatrixXd Hb(nw, nw);
     node_hessian(z, ub, w * a, wmu.data(), rb, Hb.data());

@@ -27,9 +27,10 @@ class RelaxedOcp final : public Ocp {
   const Ocp& original() const { return *ocp_; }
   const std::shared_ptr<const Ocp>& original_ptr() const { return ocp_; }
   int alpha_index() const { return 2 * n_; }
-  // (u, u, 1/2): a relaxed control with the original's dynamics, to start from
-  // an original solution. (At alpha = 1 the optimiser would see no gradient
-  // in u_b at all.)
+  // (u, u, 1/2): a relaxed control with the original's dynamics. A start made
+  // of these alone never mixes: the swap (u_a, u_b, alpha) -> (u_b, u_a,
+  // 1 - alpha) leaves the problem unchanged, so the iterates keep u_a = u_b;
+  // relaxed_guess (direct/relaxation.hpp) splits a finer solution instead.
   Eigen::VectorXd lift(const double* u) const;
 
   const ProblemData& data() const override { return data_; }
