@@ -75,7 +75,9 @@ TEST(Relaxation, ConvexProblemHasNoRelaxationGap) {
   // Wherever both controls carry weight they coincide.
   for (int k = 0; k + 1 < o.nodes; ++k) {
     const double alpha = r.u(2, k);
-    if (alpha > 1e-3 && alpha < 1 - 1e-3) EXPECT_NEAR(r.u(0, k), r.u(1, k), 1e-4) << k;
+    if (alpha > 1e-3 && alpha < 1 - 1e-3) {
+      EXPECT_NEAR(r.u(0, k), r.u(1, k), 1e-4) << k;
+    }
     const double u_mean = alpha * r.u(0, k) + (1 - alpha) * r.u(1, k);
     EXPECT_NEAR(u_mean, original.u(0, k), 1e-4) << k;
   }
