@@ -671,8 +671,7 @@ namespace {
 std::pair<int, double> guess_interval(const InitialGuess& g, double s) {
   const auto& S = g.s;
   if (S.size() < 2) return {0, 0.0};
-  int k = static_cast<int>(std::upper_bound(S.begin(), S.end(), s) - S.begin()) - 1;
-  k = std::clamp(k, 0, static_cast<int>(S.size()) - 2);
+  const int k = interval_of(S, s);
   return {k, std::clamp((s - S[k]) / (S[k + 1] - S[k]), 0.0, 1.0)};
 }
 
@@ -751,6 +750,7 @@ DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOpt
   }
   CollocationNlp nlp(ocp, options, start);
   IpoptOptions ipopt = options.ipopt;
+  if (ocp->data().strict_control_bounds) ipopt.bound_relax_factor = 0.0;
   if (options.warm_start) ipopt.warm_start = options.warm_start;
   NlpResult r = solve_with_ipopt(nlp, ipopt);
   r.summary.iterations += stage_iterations;

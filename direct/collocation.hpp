@@ -8,6 +8,7 @@
 // Lagrangian f + lambda.g, the multipliers obey the discrete form of lambda' = l_z - F_z^T lambda,
 // lambda(tf) = -Phi_z: the costate of the maximum-form Hamiltonian H = lambda.F - l of DESIGN.md
 // §1, without rescaling.
+#include <array>
 #include <memory>
 #include <optional>
 #include <string>
@@ -104,6 +105,10 @@ InitialGuess initial_guess_from(const DirectSolution& solution);
 // The default start: the problem's constant control guess, states integrated
 // under it (or held at z0 where that integration fails), tf = the guess.
 InitialGuess default_initial_guess(std::shared_ptr<const Ocp> ocp, int points);
+
+// Simpson's weights on (start, middle, end) of an interval of unit length, the
+// quadrature of the cost along exact flows (multiple shooting, the chattering check).
+inline constexpr std::array<double, 3> kSimpsonWeights = {1.0 / 6, 4.0 / 6, 1.0 / 6};
 
 // The cost split of a trajectory sampled on `s` with quadrature weights w (sum w = 1).
 CostSplit cost_split(const Ocp& ocp, double tf, const Eigen::MatrixXd& z, const Eigen::MatrixXd& u,

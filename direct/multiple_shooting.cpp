@@ -29,7 +29,6 @@ using Clock = std::chrono::steady_clock;
 // S[j] (nz x np) are the sensitivities at sigma_j with respect to np
 // parameters, u_col the parameter column of u[0] (the rest follow), T_col that
 // of the duration parameter with dT/dp = dT (-1: none).
-constexpr std::array<double, 3> simpson_weight = {1.0 / 6, 4.0 / 6, 1.0 / 6};
 
 double simpson_running_cost(const Ocp& ocp, double T, const std::array<const double*, 3>& z,
                             const double* u, const std::array<const Eigen::MatrixXd*, 3>& S,
@@ -39,13 +38,13 @@ double simpson_running_cost(const Ocp& ocp, double T, const std::array<const dou
   double integral = 0.0;
   for (int j = 0; j < 3; ++j) {
     const double l = ocp.running_cost(z[j], u);
-    integral += simpson_weight[j] * l;
+    integral += kSimpsonWeights[j] * l;
     if (grad == nullptr) continue;
     ocp.running_cost_gradient(z[j], u, lz.data(), lu.data());
-    const double w = T * simpson_weight[j];
+    const double w = T * kSimpsonWeights[j];
     grad->noalias() += w * (S[j]->transpose() * lz);
     grad->segment(u_col, nu) += w * lu;
-    if (T_col >= 0) (*grad)(T_col) += dT * simpson_weight[j] * l;
+    if (T_col >= 0) (*grad)(T_col) += dT * kSimpsonWeights[j] * l;
   }
   return T * integral;
 }
@@ -340,7 +339,7 @@ DirectSolution solve_multiple_shooting(std::shared_ptr<const Ocp> ocp,
     zq.col(3 * k + 2) = sol.z.col(k + 1);
     for (int j = 0; j < 3; ++j) {
       uq.col(3 * k + j) = sol.u.col(k);
-      w[3 * k + j] = simpson_weight[j] / K;
+      w[3 * k + j] = kSimpsonWeights[j] / K;
     }
   }
   sol.cost = cost_split(*ocp, sol.tf, zq, uq, w);
@@ -664,7 +663,7 @@ DirectSolution solve_single_shooting_nlopt(std::shared_ptr<const Ocp> ocp, int i
     for (int j = 0; j < 3; ++j) {
       zq.col(3 * k + j) = p.traj_.z.col(2 * k + j);
       uq.col(3 * k + j) = sol.u.col(k);
-      w[3 * k + j] = simpson_weight[j] / K;
+      w[3 * k + j] = kSimpsonWeights[j] / K;
     }
   sol.cost = cost_split(*ocp, sol.tf, zq, uq, w);
   return sol;

@@ -54,9 +54,8 @@ struct IpoptOptions {
   // AMD and 369 for QAMD).
   int mumps_pivot_order = 2;
   // IPOPT relaxes every bound by this factor (its default 1e-8) and projects
-  // the result back. The relaxed problem needs 0: there alpha multiplies costs
-  // of ~1e9 (the gain penalty of an unused control), and at alpha = -1e-8 the
-  // NLP bought -130 of objective that the projection then gave back.
+  // the result back; the collocation sets 0 for problems that declare
+  // ProblemData::strict_control_bounds.
   double bound_relax_factor = 1e-8;
   // Start from this primal-dual point (IPOPT's warm_start_init_point, with
   // small bound pushes and barrier parameter) when its sizes match the NLP:

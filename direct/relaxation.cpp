@@ -130,11 +130,10 @@ ChatteringCheck check_chattering(const RelaxedOcp& relaxed, const DirectSolution
   const Trajectory tr = integrator.integrate(ocp.initial_state(), solution.tf, law, s);
   Eigen::MatrixXd uq(ocp.nu(), 3 * K);
   std::vector<double> w(3 * K);
-  constexpr double simpson[3] = {1.0 / 6, 4.0 / 6, 1.0 / 6};
   for (int k = 0; k < K; ++k)
     for (int j = 0; j < 3; ++j) {
       uq.col(3 * k + j) = law.values.col(k);
-      w[3 * k + j] = simpson[j] * (law.knots[k + 1] - law.knots[k]);
+      w[3 * k + j] = kSimpsonWeights[j] * (law.knots[k + 1] - law.knots[k]);
     }
   ChatteringCheck c;
   c.pieces = pieces;

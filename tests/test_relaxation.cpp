@@ -68,7 +68,6 @@ TEST(Relaxation, ConvexProblemHasNoRelaxationGap) {
   InitialGuess g = relaxed_guess(*relaxed, initial_guess_from(original), o.nodes);
   g.u.row(0).array() += 1.0;
   g.u.row(1).array() -= 1.0;
-  o.ipopt.bound_relax_factor = 0.0;
   const DirectSolution r = solve_collocation(relaxed, o, &g);
   ASSERT_TRUE(r.summary.converged) << r.summary.report();
   EXPECT_NEAR(r.cost.total, original.cost.total, 1e-7 * original.cost.total);
@@ -112,9 +111,7 @@ TEST(Relaxation, EscapesALocalMinimumOfTheSaturatedFeedbackProblem) {
   const auto bounded = load_problem("powered_descent_saturated", {"gain_max=0.05"});
   const auto relaxed = std::make_shared<const RelaxedOcp>(bounded.ocp);
   const InitialGuess g = relaxed_guess(*relaxed, initial_guess_from(fine), o.nodes);
-  DirectOptions ro = o;
-  ro.ipopt.bound_relax_factor = 0.0;  // as solve --relaxed: see IpoptOptions
-  const DirectSolution r = solve_collocation(relaxed, ro, &g);
+  const DirectSolution r = solve_collocation(relaxed, o, &g);
   ASSERT_TRUE(r.summary.converged) << r.summary.report();
   // IPOPT's objective is the cost at the point it returns (with its bounds
   // relaxed by 1e-8, alpha went negative under costs of ~1e9 and the two

@@ -257,7 +257,6 @@ Action add_solve_command(CLI::App& app) {
       if (guess) guess = relaxed_guess(*relaxed, *guess, options.nodes);
       problem.ocp = relaxed;
       relaxed_ocp = relaxed;
-      options.ipopt.bound_relax_factor = 0.0;  // see IpoptOptions
     }
     const InitialGuess* start = guess ? &*guess : nullptr;
     DirectSolution sol;

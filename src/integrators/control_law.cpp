@@ -23,10 +23,14 @@ void ControlLaw::validate() const {
   if (!values.allFinite()) throw InputError("control law: values are not finite");
 }
 
-int ControlLaw::interval_of(double s) const {
+int interval_of(const std::vector<double>& knots, double s) {
   const auto it = std::upper_bound(knots.begin(), knots.end(), s);
   const int k = static_cast<int>(it - knots.begin()) - 1;
-  return std::clamp(k, 0, num_intervals() - 1);
+  return std::clamp(k, 0, static_cast<int>(knots.size()) - 2);
+}
+
+int ControlLaw::interval_of(double s) const {
+  return statlin::interval_of(knots, s);
 }
 
 void ControlLaw::weights(double s, int k, double& w_k, double& w_next) const {

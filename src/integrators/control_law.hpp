@@ -10,6 +10,10 @@ namespace statlin {
 
 enum class Interpolation { piecewise_constant, piecewise_linear };
 
+// The interval k of increasing knots with s_k <= s < s_{k+1}, clamped to
+// [0, size - 2] (so the last interval includes s = 1).
+int interval_of(const std::vector<double>& knots, double s);
+
 struct ControlLaw {
   Interpolation interpolation = Interpolation::piecewise_linear;
   std::vector<double> knots;  // 0 = s_0 < s_1 < ... < s_K = 1

@@ -70,6 +70,11 @@ struct ProblemData {
   // feedback gains of Problems 7, 8: the plan is solved open loop first).
   std::vector<int> warm_start_frozen_controls;
   ControlMaximisation control_maximisation;
+  // Control bounds the NLP must not relax, even by IPOPT's default 1e-8: the
+  // relaxed problem's weight alpha multiplies costs of ~1e9 (the gain penalty
+  // of an unused control), and at alpha = -1e-8 its NLP bought 0.2% of
+  // objective that the projection back onto the bounds gave back.
+  bool strict_control_bounds = false;
   int nw = 0;  // active Brownian dimensions (<= nw_max)
 };
 

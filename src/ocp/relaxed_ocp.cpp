@@ -43,6 +43,7 @@ RelaxedOcp::RelaxedOcp(std::shared_ptr<const Ocp> original)
     data_.warm_start_frozen_controls.push_back(i);
     data_.warm_start_frozen_controls.push_back(n_ + i);
   }
+  data_.strict_control_bounds = true;
   // Only the direct methods solve it: there is no maximum condition to declare.
   data_.control_maximisation = ControlMaximisation{};
 }
