@@ -89,6 +89,26 @@ void BM_SlRhsDerivatives(benchmark::State& state, const std::string& problem) {
 BENCHMARK_CAPTURE(BM_SlRhsDerivatives, open_loop, std::string("powered_descent_open_loop"));
 BENCHMARK_CAPTURE(BM_SlRhsDerivatives, saturated, std::string("powered_descent_saturated"));
 
+// ---- the node Lagrangian's Hessian (once per node per IPOPT iteration) ------------
+
+void BM_NodeHessian(benchmark::State& state, const std::string& problem) {
+  const Inputs& in = inputs(problem);
+  const Ocp& ocp = *in.ocp;
+  const int nz = ocp.nz(), n = nz + ocp.nu();
+  // Multipliers of the size a converged solve has: O(1) on the mean, small on P.
+  std::vector<double> mu(nz), H(static_cast<std::size_t>(n) * n);
+  for (int i = 0; i < nz; ++i) mu[i] = i < ocp.nx() ? 1.0 + 0.1 * i : 1e-3 * (1 + i % 3);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const std::size_t k = i++ & 63;
+    ocp.node_hessian(in.z[k].data(), in.u[k].data(), 1.0, mu.data(), nullptr, H.data());
+    benchmark::DoNotOptimize(H.data());
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK_CAPTURE(BM_NodeHessian, open_loop, std::string("powered_descent_open_loop"));
+BENCHMARK_CAPTURE(BM_NodeHessian, saturated, std::string("powered_descent_saturated"));
+
 // ---- one SL integration over 30 s (CVODES, default options) -----------------------
 
 enum class Sens { none, ad, dq };

@@ -214,6 +214,7 @@ NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
                       options.user_scaling ? "user-scaling" : "gradient-based");
   opt->SetStringValue("mu_strategy", "adaptive");
   opt->SetIntegerValue("mumps_pivot_order", options.mumps_pivot_order);
+  opt->SetIntegerValue("mumps_mem_percent", options.mumps_mem_percent);
   opt->SetNumericValue("bound_relax_factor", options.bound_relax_factor);
   if (warm != nullptr) {
     // Near a solution: keep the iterate where it is and start with a small

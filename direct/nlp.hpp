@@ -53,6 +53,12 @@ struct IpoptOptions {
   // the fastest of the repeatable ones there (134 iterations, against 151 for
   // AMD and 369 for QAMD).
   int mumps_pivot_order = 2;
+  // MUMPS' workspace over its own estimate, in percent. IPOPT's default (1000)
+  // makes MUMPS allocate and clear eleven times the estimate at every
+  // factorization: on Problem 7 at 150 nodes that was 1.9 s of a 6.8 s solve
+  // (page faults and memset), for the same iterates bit for bit. IPOPT raises
+  // it by itself and refactorises if MUMPS ever runs short.
+  int mumps_mem_percent = 100;
   // IPOPT relaxes every bound by this factor (its default 1e-8) and projects
   // the result back; the collocation sets 0 for problems that declare
   // ProblemData::strict_control_bounds.

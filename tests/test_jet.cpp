@@ -1,4 +1,4 @@
-// Forward-mode Jets (src/ad/jet.hpp), the smooth saturation of the feedback
+// Forward-mode Jets (src/ad/jet.hpp, src/ad/hessian_jet.hpp), the smooth saturation of the feedback
 // problems (problems/smooth_saturation.hpp) and the normal quantile of the
 // chance constraints (src/core/normal_quantile.hpp).
 //
@@ -18,6 +18,7 @@
 #include <sstream>
 #include <vector>
 
+#include "ad/hessian_jet.hpp"
 #include "ad/jet.hpp"
 #include "core/derivative_check.hpp"
 #include "core/errors.hpp"
@@ -331,6 +332,90 @@ TEST(Jet, ConstantsAndComparisonsAtNestedLevels) {
   EXPECT_EQ(ad::value_of(a), 0.5);
   EXPECT_EQ(a.v[0].a, -0.5);     // d|ab|/da = -b
   EXPECT_EQ(a.v[0].v[1], -1.0);  // d^2|ab|/da db = -1
+}
+
+// ---- the symmetric second-order HessianJet ------------------------------------------
+
+// Every operation of `composite` through HessianJet<3>: value and gradient equal
+// the first-order Jet, the Hessian equals the nested Jet's (different code, the
+// same derivative rules up to rounding) and central differences of the gradient.
+TEST(HessianJet, EqualsTheNestedJetAndDifferencesOnEveryOperation) {
+  using HJ = ad::HessianJet<3>;
+  for (const auto& x : sample_points()) {
+    HJ xh[3], yh[4];
+    for (int r = 0; r < 3; ++r) xh[r] = HJ::variable(x(r), r);
+    composite(xh, yh);
+    const Eigen::VectorXd y = eval_composite(x);
+    const Eigen::MatrixXd J1 =
+        jet_jacobian<3>([](const Jet<double, 3>* a, Jet<double, 3>* b) { composite(a, b); }, x, 4);
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_NEAR(yh[i].a, y(i), 1e-15 * std::max(1.0, std::abs(y(i))));
+      Eigen::Vector3d go, gi;
+      double value;
+      const Eigen::Matrix3d Hn = nested_hessian(x, i, &go, &gi, &value);
+      Eigen::Matrix3d H;
+      for (int r = 0; r < 3; ++r) {
+        EXPECT_NEAR(yh[i].g[r], J1(i, r), 1e-14 * std::max(1.0, std::abs(J1(i, r))));
+        for (int c = 0; c < 3; ++c) H(r, c) = yh[i].hessian(r, c);
+      }
+      EXPECT_LE((H - Hn).cwiseAbs().maxCoeff(), 1e-13 * std::max(1.0, Hn.norm()))
+          << "output " << i << " at " << x.transpose();
+      const auto grad = [i](const Eigen::VectorXd& v) -> Eigen::VectorXd {
+        Jet<double, 3> xj[3], yj[4];
+        ad::seed(v.data(), 3, 0, xj);
+        composite(xj, yj);
+        return Eigen::Vector3d(yj[i].v[0], yj[i].v[1], yj[i].v[2]);
+      };
+      const DerivativeCheck c = check_jacobian(grad, x, H, kFdStep);
+      EXPECT_LE(c.max_error, 1e-7)
+          << "output " << i << " at " << x.transpose() << ": " << c.report();
+    }
+  }
+}
+
+// As the inner scalar of a Jet (how the node Hessian uses it, for A = D_x f):
+// Jet<HessianJet<2>, 2> gives the third derivatives of the triple-nested Jet,
+// and they match central differences of the HessianJet's own Hessian.
+TEST(HessianJet, AsTheScalarOfAJetGivesThirdDerivatives) {
+  using HJ = ad::HessianJet<2>;
+  using JH = Jet<HJ, 2>;
+  using L1 = Jet<double, 2>;
+  using L2 = Jet<L1, 2>;
+  using L3 = Jet<L2, 2>;
+  const auto hessian = [](const Eigen::VectorXd& x) -> Eigen::VectorXd {
+    const HJ y = cubic_test(HJ::variable(x(0), 0), HJ::variable(x(1), 1));
+    Eigen::VectorXd h(4);
+    for (int r = 0; r < 2; ++r)
+      for (int c = 0; c < 2; ++c) h(2 * r + c) = y.hessian(r, c);
+    return h;
+  };
+  for (const Eigen::Vector2d& x :
+       {Eigen::Vector2d(0.4, 0.9), Eigen::Vector2d(-0.7, 1.3), Eigen::Vector2d(1.1, -0.5)}) {
+    JH xj[2];
+    for (int p = 0; p < 2; ++p) {
+      xj[p] = JH(HJ::variable(x(p), p));
+      xj[p].v[p] = HJ(1.0);
+    }
+    const JH y = cubic_test(xj[0], xj[1]);
+    L1 i1[2];
+    ad::seed(x.data(), 2, 0, i1);
+    L2 i2[2];
+    ad::seed(i1, 2, 0, i2);
+    L3 i3[2];
+    ad::seed(i2, 2, 0, i3);
+    const L3 ref = cubic_test(i3[0], i3[1]);
+    EXPECT_NEAR(ad::value_of(y), cubic_test(x(0), x(1)), 1e-15);
+    Eigen::MatrixXd analytic(4, 2);
+    for (int p = 0; p < 2; ++p)
+      for (int q = 0; q < 2; ++q)
+        for (int r = 0; r < 2; ++r) {
+          const double t = y.v[p].hessian(q, r);
+          EXPECT_NEAR(t, ref.v[p].v[q].v[r], 1e-13 * std::max(1.0, std::abs(t)));
+          analytic(2 * q + r, p) = t;
+        }
+    const DerivativeCheck c = check_jacobian(hessian, x, analytic, kFdStep);
+    EXPECT_LE(c.max_error, 1e-7) << "at " << x.transpose() << ": " << c.report();
+  }
 }
 
 // ---- smooth saturation ------------------------------------------------------------

@@ -130,6 +130,30 @@ TEST_P(MomentSystemSuite, RhsDerivativesMatchCentralDifferences) {
   }
 }
 
+// The structured Jacobian (only D_(m,u) by AD, the P columns from A) against
+// the full-Jet reference: the same derivatives, so equal to rounding, a check
+// far tighter than central differences.
+TEST_P(MomentSystemSuite, RhsDerivativesEqualTheFullJetReference) {
+  const Ocp& o = ocp();
+  const int nz = o.nz(), nu = o.nu();
+  int index = 0;
+  for (const SamplePoint& p : points(1002)) {
+    SCOPED_TRACE("point " + std::to_string(index++));
+    Eigen::VectorXd dz(nz), dz_ref(nz);
+    Eigen::MatrixXd Fz(nz, nz), Fu(nz, nu), Fz_ref(nz, nz), Fu_ref(nz, nu);
+    o.rhs_derivatives(p.z.data(), p.u.data(), dz.data(), Fz.data(), Fu.data());
+    o.rhs_derivatives_reference(p.z.data(), p.u.data(), dz_ref.data(), Fz_ref.data(),
+                                Fu_ref.data());
+    EXPECT_LE((dz - dz_ref).cwiseAbs().maxCoeff(), 1e-13 * std::max(1.0, dz_ref.norm()));
+    // Entry by entry, relative to the size of its row (rows of P' are much larger than m').
+    for (int i = 0; i < nz; ++i) {
+      const double scale = std::max({1.0, Fz_ref.row(i).norm(), Fu_ref.row(i).norm()});
+      EXPECT_LE((Fz.row(i) - Fz_ref.row(i)).cwiseAbs().maxCoeff(), 1e-12 * scale) << "Fz row " << i;
+      EXPECT_LE((Fu.row(i) - Fu_ref.row(i)).cwiseAbs().maxCoeff(), 1e-12 * scale) << "Fu row " << i;
+    }
+  }
+}
+
 // ---- costs --------------------------------------------------------------------
 
 // Gradients of l = L(m, u) + tr(Q P) + R(u) and Phi = psi(m) + tr(Qf P).
@@ -469,8 +493,8 @@ TEST(FeedbackForm, DeviationAndAbsoluteFormsAreTheSameLaw) {
     const Ocp &od = *dev.ocp, &oa = *abs.ocp;
     std::mt19937 rng(9119);
     for (int trial = 0; trial < 8; ++trial) {
-      const SamplePoint p = test::sample_point(oa, rng, Gains::normalized, trial % 3 - 1, 0.2, 0.8,
-                                               0.02);
+      const SamplePoint p =
+          test::sample_point(oa, rng, Gains::normalized, trial % 3 - 1, 0.2, 0.8, 0.02);
       Eigen::VectorXd u_dev(od.nu()), back(od.nu());
       od.import_control(p.z.data(), p.u.data(), u_dev.data());
       od.export_control(p.z.data(), u_dev.data(), back.data());

@@ -31,9 +31,13 @@ class Ocp {
   virtual bool has_moments() const = 0;
 
   virtual void rhs(const double* z, const double* u, double* dz) const = 0;
-  // F, and its Jacobians Fz (nz x nz) and Fu (nz x nu) by AD.
+  // F, and its Jacobians Fz (nz x nz) and Fu (nz x nu) by AD. For moment
+  // systems only D_(m,u) of f, A and G is differentiated (F is affine in P);
+  // `rhs_derivatives_reference` differentiates F in all of (z, u), for tests.
   virtual void rhs_derivatives(const double* z, const double* u, double* dz, double* Fz,
                                double* Fu) const = 0;
+  virtual void rhs_derivatives_reference(const double* z, const double* u, double* dz, double* Fz,
+                                         double* Fu) const = 0;
 
   virtual double running_cost(const double* z, const double* u) const = 0;
   virtual double terminal_cost(const double* z) const = 0;

@@ -6,6 +6,7 @@
 #include <array>
 #include <memory>
 
+#include "ad/hessian_jet.hpp"
 #include "ad/jet.hpp"
 #include "moments/moment_system.hpp"
 #include "ocp/ocp.hpp"
@@ -42,6 +43,13 @@ class OcpModel final : public Ocp {
 
   void rhs_derivatives(const double* z, const double* u, double* dz, double* Fz,
                        double* Fu) const override {
+    if constexpr (System::has_moments)
+      moment_rhs_derivatives(z, u, dz, Fz, Fu);
+    else
+      rhs_derivatives_reference(z, u, dz, Fz, Fu);
+  }
+  void rhs_derivatives_reference(const double* z, const double* u, double* dz, double* Fz,
+                                 double* Fu) const override {
     First zj[NZ], uj[NU], fj[NZ];
     seed_first(z, u, zj, uj);
     system_.F(zj, uj, fj);
@@ -108,13 +116,19 @@ class OcpModel final : public Ocp {
     Outer zj[NZ], uj[NU];
     ad::seed_twice(z, NZ, 0, zj);
     ad::seed_twice(u, NU, NZ, uj);
-    const Outer phi = node_lagrangian(zj, uj, a, mu);
+    Outer phi = node_lagrangian(zj, uj, a, mu);
+    if constexpr (NC > 0) {
+      // The constraints through the same nested Jet, not constraint_hessian's
+      // HessianJet, so that the reference shares no second-order code with node_hessian.
+      if (rho != nullptr) {
+        Outer c[NC];
+        system_.path_constraints(zj, uj, c);
+        for (int k = 0; k < NC; ++k) phi += rho[k] * c[k];
+      }
+    }
     Eigen::Map<Eigen::Matrix<double, N, N>> Hm(H);
     for (int r = 0; r < N; ++r)
       for (int col = 0; col < N; ++col) Hm(r, col) = phi.v[r].v[col];
-    if constexpr (NC > 0) {
-      if (rho != nullptr) Hm += constraint_hessian(z, u, rho);
-    }
   }
 
   void terminal_cost_hessian(const double* z, double* H) const override {
@@ -185,6 +199,77 @@ class OcpModel final : public Ocp {
     }
   }
 
+  // F's Jacobians for a moment system, using that F is affine in P:
+  //   d m'/dw = D_w f,  d m'/dP = 0,
+  //   d P'/dw_r = (D_r A) P + P (D_r A)^T + D_r(G G^T),
+  //   d P'/dP_e = A E_e + E_e A^T,  E_e = e_k e_l^T + e_l e_k^T (e_k e_k^T on the diagonal),
+  // w = (m, u). Only D_w of (f, A, G) needs AD, a Jet over w instead of over
+  // all of (z, u): a third of the work of the reference (bench_moments).
+  void moment_rhs_derivatives(const double* z, const double* u, double* dz, double* Fz,
+                              double* Fu) const {
+    constexpr int NW = NX + NU;
+    constexpr int NG = System::nw_max;
+    using W1 = ad::Jet<double, NW>;
+    using JA = ad::Jet<W1, NX>;
+    const auto& model = system_.model;
+    system_.F(z, u, dz);  // the values exactly as rhs computes them
+    JA mj[NX], uj[NU], fj[NX];
+    for (int i = 0; i < NX; ++i) {
+      mj[i] = JA(W1(z[i]));
+      mj[i].a.v[i] = 1.0;
+      mj[i].v[i] = W1(1.0);
+    }
+    for (int i = 0; i < NU; ++i) {
+      uj[i] = JA(W1(u[i]));
+      uj[i].a.v[NX + i] = 1.0;
+    }
+    linearized_f(model, mj, uj, fj);
+    W1 w[NW], g[NX * NG];
+    for (int r = 0; r < NW; ++r) {
+      w[r] = W1(r < NX ? z[r] : u[r - NX]);
+      w[r].v[r] = 1.0;
+    }
+    model.G(w, w + NX, g);
+    double P[NX * NX], A[NX * NX];
+    unpack_symmetric(z + NX, NX, P);
+    for (int i = 0; i < NX; ++i)
+      for (int j = 0; j < NX; ++j) A[i * NX + j] = fj[i].v[j].a;
+    // Column r of the Jacobian over w: z columns for r < NX, u columns after.
+    auto w_column = [&](int r) { return r < NX ? Fz + r * NZ : Fu + (r - NX) * NZ; };
+    for (int r = 0; r < NW; ++r) {
+      double* col = w_column(r);
+      for (int i = 0; i < NX; ++i) col[i] = fj[i].a.v[r];
+      // (D_r A) P, then its symmetric part plus D_r(G G^T), packed.
+      double DAP[NX * NX];
+      for (int i = 0; i < NX; ++i)
+        for (int j = 0; j < NX; ++j) {
+          double acc = 0.0;
+          for (int k = 0; k < NX; ++k) acc += fj[i].v[k].v[r] * P[k * NX + j];
+          DAP[i * NX + j] = acc;
+        }
+      for (int i = 0; i < NX; ++i)
+        for (int j = i; j < NX; ++j) {
+          double acc = DAP[i * NX + j] + DAP[j * NX + i];
+          for (int q = 0; q < NG; ++q)
+            acc += g[i * NG + q].v[r] * g[j * NG + q].a + g[i * NG + q].a * g[j * NG + q].v[r];
+          col[NX + packed_index(i, j, NX)] = acc;
+        }
+    }
+    for (int k = 0; k < NX; ++k)
+      for (int l = k; l < NX; ++l) {
+        double* col = Fz + (NX + packed_index(k, l, NX)) * NZ;
+        for (int i = 0; i < NX; ++i) col[i] = 0.0;
+        // (A E_e)_ij = A_ik [j = l] + A_il [j = k] (the second term off the diagonal only).
+        auto AE = [&](int i, int j) {
+          double v = j == l ? A[i * NX + k] : 0.0;
+          if (k != l && j == k) v += A[i * NX + l];
+          return v;
+        };
+        for (int i = 0; i < NX; ++i)
+          for (int j = i; j < NX; ++j) col[NX + packed_index(i, j, NX)] = AE(i, j) + AE(j, i);
+      }
+  }
+
   // The node Lagrangian of a moment system, written with the symmetric matrix S
   // of the covariance multipliers (S_ii = mu_P,ii, S_ij = mu_P,ij / 2) so that
   // sum_{i<=j} mu_P,ij (A P + P A^T + G G^T)_ij = 2 sum_ik A_ik (S P)_ik + tr(S G G^T):
@@ -214,16 +299,10 @@ class OcpModel final : public Ocp {
 
     // w-w block: a Hessian Jet over w, with one more level over m for A.
     {
-      using W1 = ad::Jet<double, NW>;
-      using W2 = ad::Jet<W1, NW>;
+      using W2 = ad::HessianJet<NW>;
       using JA = ad::Jet<W2, NX>;
       W2 w[NW];
-      for (int r = 0; r < NW; ++r) {
-        const double val = r < NX ? z[r] : u[r - NX];
-        w[r] = W2(W1(val));
-        w[r].a.v[r] = 1.0;
-        w[r].v[r].a = 1.0;
-      }
+      for (int r = 0; r < NW; ++r) w[r] = W2::variable(r < NX ? z[r] : u[r - NX], r);
       JA mj[NX], uj[NU], fj[NX];
       for (int i = 0; i < NX; ++i) {
         mj[i] = JA(w[i]);
@@ -248,7 +327,7 @@ class OcpModel final : public Ocp {
           phi += S[i * NX + j] * gg;
         }
       for (int r = 0; r < NW; ++r)
-        for (int c = 0; c < NW; ++c) Hm(w_index(r), w_index(c)) = phi.v[r].v[c];
+        for (int c = 0; c < NW; ++c) Hm(w_index(r), w_index(c)) = phi.hessian(r, c);
     }
 
     // w-P block: d/dw of dphi/dp_e = 2 sum_i (A_ij S_ik + [k != j] A_ik S_ij), e = (k, j), k <= j.
@@ -292,20 +371,19 @@ class OcpModel final : public Ocp {
     return phi;
   }
 
-  // Path constraints are cheap (no A inside): a full second-order Jet.
+  // Path constraints are cheap (no A inside): one second-order Jet over all of (z, u).
   Eigen::Matrix<double, NZ + NU, NZ + NU> constraint_hessian(const double* z, const double* u,
                                                              const double* rho) const {
     constexpr int N = NZ + NU;
-    using Inner = ad::Jet<double, N>;
-    using Outer = ad::Jet<Inner, N>;
-    Outer zj[NZ], uj[NU], c[std::max(NC, 1)];
-    ad::seed_twice(z, NZ, 0, zj);
-    ad::seed_twice(u, NU, NZ, uj);
+    using HJ = ad::HessianJet<N>;
+    HJ zj[NZ], uj[NU], c[std::max(NC, 1)];
+    for (int i = 0; i < NZ; ++i) zj[i] = HJ::variable(z[i], i);
+    for (int i = 0; i < NU; ++i) uj[i] = HJ::variable(u[i], NZ + i);
     system_.path_constraints(zj, uj, c);
     Eigen::Matrix<double, N, N> H = Eigen::Matrix<double, N, N>::Zero();
     for (int k = 0; k < NC; ++k)
       for (int r = 0; r < N; ++r)
-        for (int col = 0; col < N; ++col) H(r, col) += rho[k] * c[k].v[r].v[col];
+        for (int col = 0; col < N; ++col) H(r, col) += rho[k] * c[k].hessian(r, col);
     return H;
   }
 

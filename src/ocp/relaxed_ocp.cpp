@@ -65,20 +65,37 @@ void RelaxedOcp::rhs(const double* z, const double* u, double* dz) const {
   F = alpha * F + (1 - alpha) * Fb;
 }
 
-void RelaxedOcp::rhs_derivatives(const double* z, const double* u, double* dz, double* Fz,
-                                 double* Fu) const {
+template <class Derivatives>
+void RelaxedOcp::combine_rhs_derivatives(const double* z, const double* u, double* dz, double* Fz,
+                                         double* Fu, const Derivatives& derivatives) const {
   const int nz = ocp_->nz();
   const double alpha = u[alpha_index()];
   VectorXd Fa(nz), Fb(nz);
   MatrixXd Fza(nz, nz), Fzb(nz, nz), Fua(nz, n_), Fub(nz, n_);
-  ocp_->rhs_derivatives(z, u, Fa.data(), Fza.data(), Fua.data());
-  ocp_->rhs_derivatives(z, u + n_, Fb.data(), Fzb.data(), Fub.data());
+  derivatives(z, u, Fa.data(), Fza.data(), Fua.data());
+  derivatives(z, u + n_, Fb.data(), Fzb.data(), Fub.data());
   Eigen::Map<VectorXd>(dz, nz) = alpha * Fa + (1 - alpha) * Fb;
   Eigen::Map<MatrixXd>(Fz, nz, nz) = alpha * Fza + (1 - alpha) * Fzb;
   Eigen::Map<MatrixXd> FU(Fu, nz, nu());
   FU.leftCols(n_) = alpha * Fua;
   FU.middleCols(n_, n_) = (1 - alpha) * Fub;
   FU.col(alpha_index()) = Fa - Fb;
+}
+
+void RelaxedOcp::rhs_derivatives(const double* z, const double* u, double* dz, double* Fz,
+                                 double* Fu) const {
+  combine_rhs_derivatives(z, u, dz, Fz, Fu,
+                          [this](const double* zz, const double* uu, double* f, double* fz,
+                                 double* fu) { ocp_->rhs_derivatives(zz, uu, f, fz, fu); });
+}
+
+void RelaxedOcp::rhs_derivatives_reference(const double* z, const double* u, double* dz, double* Fz,
+                                           double* Fu) const {
+  combine_rhs_derivatives(
+      z, u, dz, Fz, Fu,
+      [this](const double* zz, const double* uu, double* f, double* fz, double* fu) {
+        ocp_->rhs_derivatives_reference(zz, uu, f, fz, fu);
+      });
 }
 
 double RelaxedOcp::running_cost(const double* z, const double* u) const {

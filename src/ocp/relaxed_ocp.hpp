@@ -44,6 +44,8 @@ class RelaxedOcp final : public Ocp {
   void rhs(const double* z, const double* u, double* dz) const override;
   void rhs_derivatives(const double* z, const double* u, double* dz, double* Fz,
                        double* Fu) const override;
+  void rhs_derivatives_reference(const double* z, const double* u, double* dz, double* Fz,
+                                 double* Fu) const override;
   double running_cost(const double* z, const double* u) const override;
   double terminal_cost(const double* z) const override { return ocp_->terminal_cost(z); }
   void running_cost_gradient(const double* z, const double* u, double* lz,
@@ -74,6 +76,11 @@ class RelaxedOcp final : public Ocp {
   double applied_control_norm(const double* x, const double* u) const override;
 
  private:
+  // F and its Jacobians from the original's at (z, u_a) and (z, u_b), by
+  // `derivatives` (rhs_derivatives or its reference).
+  template <class Derivatives>
+  void combine_rhs_derivatives(const double* z, const double* u, double* dz, double* Fz,
+                               double* Fu, const Derivatives& derivatives) const;
   // The original's Lagrangian Hessian at (z, u_a) and (z, u_b), with the
   // weight's cross terms, into H (either node_hessian or its reference).
   template <class NodeHessian>
