@@ -79,8 +79,8 @@ class RelaxedOcp final : public Ocp {
   // F and its Jacobians from the original's at (z, u_a) and (z, u_b), by
   // `derivatives` (rhs_derivatives or its reference).
   template <class Derivatives>
-  void combine_rhs_derivatives(const double* z, const double* u, double* dz, double* Fz,
-                               double* Fu, const Derivatives& derivatives) const;
+  void combine_rhs_derivatives(const double* z, const double* u, double* dz, double* Fz, double* Fu,
+                               const Derivatives& derivatives) const;
   // The original's Lagrangian Hessian at (z, u_a) and (z, u_b), with the
   // weight's cross terms, into H (either node_hessian or its reference).
   template <class NodeHessian>
