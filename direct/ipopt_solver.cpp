@@ -210,6 +210,7 @@ NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
   opt->SetIntegerValue("max_iter", options.max_iter);
   opt->SetNumericValue("max_cpu_time", options.max_wall_s);
   opt->SetStringValue("hessian_approximation", options.exact_hessian ? "exact" : "limited-memory");
+  opt->SetIntegerValue("limited_memory_max_history", options.lbfgs_history);
   opt->SetStringValue("nlp_scaling_method",
                       options.user_scaling ? "user-scaling" : "gradient-based");
   opt->SetStringValue("mu_strategy", "adaptive");

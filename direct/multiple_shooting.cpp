@@ -294,6 +294,17 @@ void MultipleShootingNlp::typical_magnitudes(double& objective, std::vector<doub
   for (int k = 0; k <= K_; ++k)
     for (int i = 0; i < nz_; ++i) xs[z_index(k) + i] = typ_(i);
   if (free_tf_) xs[n_ - 1] = std::max(1.0, x0_(n_ - 1));
+  // Each control by its largest magnitude over the starting point (1 where it
+  // is zero throughout). L-BFGS starts from a multiple of the identity in the
+  // scaled variables: feedback gains of 1e-3 /m under a penalty of 1e8 have a
+  // curvature 1e8 times that of the thrust command unless scaled.
+  if (opt_.scale_controls)
+    for (int i = 0; i < nu_; ++i) {
+      double m = 0.0;
+      for (int k = 0; k < K_; ++k) m = std::max(m, std::abs(x0_(u_index(k) + i)));
+      const double scale = m > 0.0 ? m : 1.0;
+      for (int k = 0; k < K_; ++k) xs[u_index(k) + i] = scale;
+    }
   gs.assign(m_, 1.0);
   for (int k = 0; k < K_; ++k)
     for (int i = 0; i < nz_; ++i) gs[k * nz_ + i] = typ_(i);

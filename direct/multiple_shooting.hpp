@@ -28,6 +28,8 @@ struct MultipleShootingOptions {
   // Tight, so that the NLP's derivatives (sensitivities) are those of the NLP's
   // functions to far below IPOPT's tolerances.
   double rtol = 1e-10;
+  // Scale each control by its magnitude in the starting point (IPOPT user scaling).
+  bool scale_controls = true;
 };
 
 // Costates come from the continuity multipliers, in the convention of

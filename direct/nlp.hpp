@@ -44,6 +44,7 @@ struct IpoptOptions {
   int max_iter = 3000;
   double max_wall_s = 600.0;
   bool exact_hessian = true;  // false: L-BFGS (an option only; see issue notes)
+  int lbfgs_history = 6;      // L-BFGS pairs kept (IPOPT's limited_memory_max_history)
   bool user_scaling = true;   // false: IPOPT's own gradient-based scaling
   int print_level = 0;
   // MUMPS fill-reducing ordering (ICNTL(7)). Not MUMPS' automatic choice (7):

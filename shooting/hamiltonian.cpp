@@ -310,6 +310,26 @@ void Hamiltonian::maximise_smooth(const double* z, const double* lambda, double*
   v = Eigen::Map<const Eigen::VectorXd>(u, nu_);
   project(v);
   double Hv = value(z, lambda, v.data(), d);
+  if (!std::isfinite(Hv) && constraint_barrier_) {
+    // A warm start on the boundary of the constraints (a direct solution's
+    // active chance constraints: the log barrier is -inf there) moves towards
+    // the problem's constant guess, which is strictly inside (no gains, the
+    // mean command between the bounds), by the shortest step that makes every
+    // barrier term finite; the Newton ascent then finds the barrier maximum.
+    const Eigen::VectorXd start = v;
+    const Eigen::VectorXd& inside = ocp_->data().u_guess;
+    for (double t = 1e-6; !std::isfinite(Hv); t *= 4.0) {
+      const double step = std::min(t, 1.0);
+      v = start + step * (inside - start);
+      project(v);
+      Hv = value(z, lambda, v.data(), d);
+      if (step == 1.0) break;
+    }
+    if (std::isfinite(Hv))
+      Eigen::Map<Eigen::VectorXd>(u, nu_) = v;  // the Newton ascent below restarts from u
+    else
+      v = start;
+  }
   if (!std::isfinite(Hv))
     throw ControlMaximisationError("H is not finite at the control warm start u = " +
                                    vector_text(v.data(), nu_));

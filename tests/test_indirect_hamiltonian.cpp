@@ -325,6 +325,59 @@ TEST(IndirectControlMaximisation, SmoothMaximisationHoldsAControlAtItsBoxBound) 
   EXPECT_GT(U.bottomRows(ocp->nu() - 1).cwiseAbs().maxCoeff(), 0.0);
 }
 
+// Problem 8's barrier on the chance constraints is -inf on their boundary,
+// where a direct solution's controls sit (active constraints). A warm start
+// there, or beyond it, moves inside first; the Newton ascent then finds the
+// barrier maximum. With lambda_vz > 0 only: H~ = lambda_vz s sin(a) T/mu - l +
+// barrier sum log c, maximal at a = pi/2, zero gains (the gain penalty; the
+// margins do not depend on them at first order at zero gains), and s where the
+// thrust's pay balances the barrier of the upper bound, between mid-range and umax.
+TEST(IndirectControlMaximisation, BarrierWarmStartOnTheConstraintBoundaryMovesInside) {
+  const auto problem = load_problem("powered_descent_chance", {});
+  const auto ocp = problem.ocp;
+  const Hamiltonian h(ocp);
+  ASSERT_GT(h.maximisation().barrier, 0.0);
+  HamiltonianData d(*ocp);
+  const Eigen::VectorXd z = ocp->initial_state();
+  Eigen::VectorXd lambda = Eigen::VectorXd::Zero(ocp->nz());
+  lambda(3) = 1e-4;
+  const double umin = problem.config.number("umin"), umax = problem.config.number("umax");
+  for (double s0 : {umax, umax + 0.05, umin}) {
+    SCOPED_TRACE("warm start s = " + sci(s0));
+    Eigen::VectorXd u = ocp->data().u_guess;
+    u(0) = s0;
+    u(2) = 1e-3;  // a gain: the chance margins are violated too
+    Eigen::VectorXd c(ocp->nc());
+    ocp->path_constraints(z.data(), u.data(), c.data());
+    ASSERT_LE(c.minCoeff(), 0.0) << "the warm start must lie on or beyond a boundary";
+    try {
+      h.maximise(z.data(), lambda.data(), u.data(), d);
+    } catch (const std::exception& e) {
+      FAIL() << e.what();
+    }
+    ocp->path_constraints(z.data(), u.data(), c.data());
+    EXPECT_GT(c.minCoeff(), 0.0);
+    EXPECT_GT(u(0), 0.5 * (umin + umax));
+    EXPECT_LT(u(0), umax);
+    EXPECT_NEAR(u(1), M_PI / 2, 1e-8);
+    EXPECT_LE(u.tail(ocp->nu() - 2).cwiseAbs().maxCoeff(), 1e-10);
+    // A maximum: no sampled control nearby does better.
+    const double best = h.value(z.data(), lambda.data(), u.data(), d);
+    std::mt19937 rng(7);
+    std::normal_distribution<double> n(0.0, 1.0);
+    for (int k = 0; k < 200; ++k) {
+      Eigen::VectorXd v = u;
+      v(0) += 1e-3 * n(rng);
+      v(1) += 1e-3 * n(rng);
+      for (int i = 2; i < ocp->nu(); ++i) v(i) += 1e-6 * n(rng);
+      const double Hv = h.value(z.data(), lambda.data(), v.data(), d);
+      if (std::isfinite(Hv)) {
+        EXPECT_LE(Hv, best);
+      }
+    }
+  }
+}
+
 TEST(IndirectControlMaximisation, SmoothMaximisationRefusesWhereThereIsNoMaximum) {
   // Without the command's box bound (a margin beyond reach), H has no maximum.
   const auto problem = load_problem("powered_descent_saturated", {"command_margin=1e6"});

@@ -175,7 +175,7 @@ Action add_solve_command(CLI::App& app) {
     int nodes = 0, max_iter = 3000, print_level = 0, arcs = 1, threads = 1;
     double max_wall = 600.0, tol = 1e-8;
     bool lbfgs = false, no_scaling = false, relaxed = false;
-    int chattering_pieces = 8;
+    int chattering_pieces = 8, lbfgs_history = 6;
     std::vector<std::string> overrides;
   };
   auto a = std::make_shared<Args>();
@@ -199,6 +199,8 @@ Action add_solve_command(CLI::App& app) {
   cmd->add_option("--tol", a->tol, "NLP tolerance");
   cmd->add_flag("--lbfgs", a->lbfgs,
                 "L-BFGS Hessian approximation instead of the exact AD Hessian");
+  cmd->add_option("--lbfgs-history", a->lbfgs_history,
+                  "L-BFGS (--lbfgs, and always for multiple shooting): correction pairs kept");
   cmd->add_flag("--no-scaling", a->no_scaling, "IPOPT's gradient-based scaling instead of ours");
   cmd->add_option("--print-level", a->print_level, "IPOPT print level (0-12)");
   cmd->add_flag("--relaxed", a->relaxed,
@@ -237,6 +239,8 @@ Action add_solve_command(CLI::App& app) {
     options.ipopt.max_wall_s = a->max_wall;
     options.ipopt.tol = a->tol;
     options.ipopt.exact_hessian = !a->lbfgs;
+    if (a->lbfgs_history < 1) throw InputError("--lbfgs-history must be at least 1");
+    options.ipopt.lbfgs_history = a->lbfgs_history;
     options.ipopt.user_scaling = !a->no_scaling;
     options.ipopt.print_level = a->print_level;
     std::optional<InitialGuess> guess;
