@@ -130,6 +130,130 @@ MultipleShootingNlp::MultipleShootingNlp(std::shared_ptr<const Ocp> ocp,
     jac_rows_.push_back(r);
     jac_cols_.push_back(c);
   });
+  // Hessian structure (lower triangle): each interval's (z_k, u_k) block and
+  // its row of tf, z_K's block (terminal cost), and for path constraints at
+  // the last node the (z_K, u_{K-1}) block.
+  auto entry = [&](int r, int c) {
+    if (r < c) std::swap(r, c);
+    if (hess_slot_.emplace(std::make_pair(r, c), static_cast<int>(hess_rows_.size())).second) {
+      hess_rows_.push_back(r);
+      hess_cols_.push_back(c);
+    }
+  };
+  for (int k = 0; k < K_; ++k)
+    for (int c = 0; c < nw_; ++c) {
+      for (int r = c; r < nw_; ++r) entry(z_index(k) + r, z_index(k) + c);
+      if (free_tf_) entry(n_ - 1, z_index(k) + c);
+    }
+  if (free_tf_) entry(n_ - 1, n_ - 1);
+  for (int c = 0; c < nz_; ++c)
+    for (int r = c; r < nz_; ++r) entry(z_index(K_) + r, z_index(K_) + c);
+  if (nc_ > 0)
+    for (int r = 0; r < nz_; ++r)
+      for (int c = 0; c < nu_; ++c) entry(z_index(K_) + r, u_index(K_ - 1) + c);
+}
+
+int MultipleShootingNlp::hessian_slot(int r, int c) const {
+  if (r < c) std::swap(r, c);
+  return hess_slot_.at(std::make_pair(r, c));
+}
+
+bool MultipleShootingNlp::interval_gradients(const Eigen::VectorXd& x, double sigma,
+                                             const double* lambda,
+                                             std::vector<Eigen::VectorXd>& G) {
+  SensitivityRequest request;
+  for (int i = 0; i < nz_; ++i) request.initial.push_back(i);
+  for (int i = 0; i < nu_; ++i) request.control_values.push_back(i);
+  request.tf = free_tf_;
+  const int np = nw_ + (free_tf_ ? 1 : 0);
+  const double T = tf(x.data()) * ds_;
+  static const std::vector<double> output = {0.5, 1.0};
+  Eigen::MatrixXd S0 = Eigen::MatrixXd::Zero(nz_, np);
+  S0.leftCols(nz_).setIdentity();
+  G.resize(K_);
+  try {
+    for (int k = 0; k < K_; ++k) {
+      const Eigen::VectorXd zk = x.segment(z_index(k), nz_);
+      const ControlLaw law = ControlLaw::constant(x.segment(u_index(k), nu_));
+      const Trajectory t = integrator_->integrate(zk, T, law, output, request);
+      G[k] = Eigen::VectorXd::Zero(np);
+      if (sigma != 0.0) {
+        simpson_running_cost(*ocp_, T, {zk.data(), t.z.col(0).data(), t.z.col(1).data()},
+                             x.data() + u_index(k), {&S0, &t.sensitivity[0], &t.sensitivity[1]},
+                             nz_, free_tf_ ? nw_ : -1, 1.0, &G[k]);
+        G[k] *= sigma;
+      }
+      G[k].noalias() -=
+          t.sensitivity[1].transpose() * Eigen::Map<const Eigen::VectorXd>(lambda + k * nz_, nz_);
+    }
+  } catch (const std::exception&) {
+    return false;
+  }
+  return true;
+}
+
+void MultipleShootingNlp::hessian_values(const double* x, double sigma, const double* lambda,
+                                         double* values) {
+  std::fill(values, values + hess_rows_.size(), 0.0);
+  const Eigen::Map<const Eigen::VectorXd> xv(x, n_);
+  const int np = nw_ + (free_tf_ ? 1 : 0);
+  std::vector<Eigen::VectorXd> G0, G1;
+  if (!interval_gradients(xv, sigma, lambda, G0)) {
+    std::fill(values, values + hess_rows_.size(), nan);
+    return;
+  }
+  // B_k: the Hessian of interval k's Lagrangian in (z_k, u_k, tf), column by
+  // column, each variable stepped by hessian_step times its magnitude.
+  std::vector<Eigen::MatrixXd> B(K_, Eigen::MatrixXd::Zero(np, np));
+  const double rel = opt_.hessian_step;
+  for (int j = 0; j < np; ++j) {
+    Eigen::VectorXd xp = xv;
+    double h;
+    if (j < nw_) {
+      double m = j < nz_ ? typ_(j) : 0.0;
+      for (int k = 0; k < K_; ++k) m = std::max(m, std::abs(xv(z_index(k) + j)));
+      h = rel * std::max(m, 1e-8);
+      for (int k = 0; k < K_; ++k) xp(z_index(k) + j) += h;
+    } else {
+      h = rel * std::max(1.0, xv(n_ - 1));
+      xp(n_ - 1) += h;
+    }
+    if (!interval_gradients(xp, sigma, lambda, G1)) {
+      std::fill(values, values + hess_rows_.size(), nan);
+      return;
+    }
+    for (int k = 0; k < K_; ++k) B[k].col(j) = (G1[k] - G0[k]) / h;
+  }
+  // G's last entry is d/dT_k, T_k = tf ds.
+  for (int k = 0; k < K_; ++k) {
+    if (free_tf_) B[k].row(nw_) *= ds_;
+    const Eigen::MatrixXd Bs = 0.5 * (B[k] + B[k].transpose());
+    for (int c = 0; c < nw_; ++c) {
+      for (int r = c; r < nw_; ++r)
+        values[hessian_slot(z_index(k) + r, z_index(k) + c)] += Bs(r, c);
+      if (free_tf_) values[hessian_slot(n_ - 1, z_index(k) + c)] += Bs(nw_, c);
+    }
+    if (free_tf_) values[hessian_slot(n_ - 1, n_ - 1)] += Bs(nw_, nw_);
+  }
+  Eigen::MatrixXd Hphi(nz_, nz_);
+  ocp_->terminal_cost_hessian(x + z_index(K_), Hphi.data());
+  for (int c = 0; c < nz_; ++c)
+    for (int r = c; r < nz_; ++r)
+      values[hessian_slot(z_index(K_) + r, z_index(K_) + c)] += sigma * Hphi(r, c);
+  if (nc_ > 0) {
+    const double* lambda_c = lambda + num_continuity_rows();
+    const Eigen::VectorXd zero = Eigen::VectorXd::Zero(nz_);
+    Eigen::MatrixXd W(nw_, nw_);
+    for (int k = 0; k <= K_; ++k) {
+      const int ku = std::min(k, K_ - 1);
+      ocp_->node_hessian(x + z_index(k), x + u_index(ku), 0.0, zero.data(), lambda_c + k * nc_,
+                         W.data());
+      auto var = [&](int i) { return i < nz_ ? z_index(k) + i : u_index(ku) + (i - nz_); };
+      for (int c = 0; c < nw_; ++c)
+        for (int r = 0; r < nw_; ++r)
+          if (var(r) >= var(c) && W(r, c) != 0.0) values[hessian_slot(var(r), var(c))] += W(r, c);
+    }
+  }
 }
 
 void MultipleShootingNlp::bounds(double* xl, double* xu, double* gl, double* gu) const {
@@ -321,7 +445,7 @@ DirectSolution solve_multiple_shooting(std::shared_ptr<const Ocp> ocp,
   const InitialGuess start = guess != nullptr ? *guess : default_initial_guess(ocp, K + 1);
   MultipleShootingNlp nlp(ocp, options, start);
   IpoptOptions io = options.ipopt;
-  io.exact_hessian = false;
+  io.exact_hessian = options.difference_hessian;
   const NlpResult r = solve_with_ipopt(nlp, io);
 
   const int nz = ocp->nz(), nu = ocp->nu(), nc = ocp->nc();

@@ -4,13 +4,17 @@
 // unknowns, x = [z_0, u_0, z_1, u_1, ..., z_{K-1}, u_{K-1}, z_K, tf (if free)].
 // Continuity z_{k+1} - Phi_k(z_k, u_k, tf) = 0 couples the intervals, where
 // Phi_k is the CVODES flow over interval k; its Jacobian blocks are CVODES
-// forward sensitivities. Exact Hessians would need second-order sensitivities,
-// so IPOPT runs with L-BFGS.
+// forward sensitivities. An exact Hessian would need second-order
+// sensitivities; the Lagrangian Hessian is the forward difference of the exact
+// gradient of each interval's Lagrangian in (z_k, u_k, tf) instead (one
+// perturbed sensitivity integration per variable of an interval, all intervals
+// at once), or L-BFGS.
 //
 // The same discretisation (piecewise-constant controls, exact flow, Simpson
 // running cost per interval) is also solved by single shooting with NLopt's
 // SLSQP, a dense back end for small NLPs: with the controls and tf as the only
 // unknowns the two solve one and the same finite-dimensional problem.
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -24,7 +28,18 @@ namespace statlin {
 
 struct MultipleShootingOptions {
   int intervals = 20;
-  IpoptOptions ipopt;  // exact_hessian is ignored: always L-BFGS
+  IpoptOptions ipopt;  // exact_hessian is ignored: see difference_hessian
+  // The Lagrangian Hessian by forward differences of its exact (sensitivity)
+  // gradient, interval by interval (MultipleShootingNlp::hessian_values),
+  // instead of L-BFGS. Measured (make paper, 40 intervals from the collocation):
+  // Problem 7 converges in 6 iterations where L-BFGS had not after 400; Problem
+  // 5 in 15 iterations and 12x the time of L-BFGS's 42.
+  bool difference_hessian = false;
+  // Its step, relative to each variable's magnitude. Measured on Problem 8 (3
+  // intervals, a gain-gain entry): the error falls with the step, 2.8e-5, 2.6e-6,
+  // 2.5e-7 at 1e-5, 1e-6, 1e-7 (truncation: the integration at rtol 1e-10 shows
+  // no noise at these steps; central differences at 1e-7 and 1e-8 agree to 2e-9).
+  double hessian_step = 1e-6;
   // Tight, so that the NLP's derivatives (sensitivities) are those of the NLP's
   // functions to far below IPOPT's tolerances.
   double rtol = 1e-10;
@@ -61,9 +76,10 @@ class MultipleShootingNlp final : public NlpProblem {
   const std::vector<int>& jacobian_rows() const override { return jac_rows_; }
   const std::vector<int>& jacobian_cols() const override { return jac_cols_; }
   void jacobian_values(const double* x, double* values) override;
-  const std::vector<int>& hessian_rows() const override { return empty_; }
-  const std::vector<int>& hessian_cols() const override { return empty_; }
-  void hessian_values(const double*, double, const double*, double*) override {}
+  const std::vector<int>& hessian_rows() const override { return hess_rows_; }
+  const std::vector<int>& hessian_cols() const override { return hess_cols_; }
+  // By forward differences of the exact interval gradients (see the top).
+  void hessian_values(const double* x, double sigma, const double* lambda, double* values) override;
   void typical_magnitudes(double& objective, std::vector<double>& x,
                           std::vector<double>& g) const override;
 
@@ -80,6 +96,12 @@ class MultipleShootingNlp final : public NlpProblem {
 
  private:
   void integrate(const double* x);
+  // G_k = d/d(z_k, u_k, T_k) of sigma J_k - lambda_k . z_end,k (T_k = tf ds, last
+  // entry when tf is free) at x, from a fresh sensitivity integration; false if
+  // it failed.
+  bool interval_gradients(const Eigen::VectorXd& x, double sigma, const double* lambda,
+                          std::vector<Eigen::VectorXd>& G);
+  int hessian_slot(int r, int c) const;
   // Visits the Jacobian's entries in storage order; x = nullptr: structure only.
   template <class Emit>
   void jacobian_entries(const double* x, Emit&& emit);
@@ -90,7 +112,8 @@ class MultipleShootingNlp final : public NlpProblem {
   bool free_tf_ = true;
   double tf_fixed_ = 1.0, ds_ = 1.0;
   Eigen::VectorXd x0_, typ_;
-  std::vector<int> jac_rows_, jac_cols_, empty_;
+  std::vector<int> jac_rows_, jac_cols_, hess_rows_, hess_cols_;
+  std::map<std::pair<int, int>, int> hess_slot_;  // (row >= col) -> entry
   std::unique_ptr<CvodesIntegrator> integrator_;
   // The integration at `cached_x_`: per interval, z and its sensitivities
   // (columns: z_k, u_k, then tf_k = tf ds) at the middle and the end.

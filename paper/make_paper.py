@@ -94,40 +94,70 @@ def fmt(x, digits=4):
 # Local minima of the feedback problems (README, "Local minima and the relaxed
 # problem"): the relaxed problem on the coarse grid, started from the paper-grid
 # solution, the classical coarse solve from its dominant control and the refinement
-# from there; the lower of the two paper-grid optima is kept as `direct`, and both
-# are reported. The relaxed problem bounds the gains by 0.05 (u_a is free where
+# from there, in rounds (below); the lowest paper-grid optimum is kept as `direct`,
+# and every round is reported. The relaxed problem bounds the gains by 0.05 (u_a is free where
 # alpha = 0; the classical optima's gains stay below 6e-3).
 
-def relaxation_escape(key, d, s, direct, solve):
+def escape_round(d, s, start, solve, suffix):
+    """One round from the paper-grid solution in `start`: relaxed, classical coarse, fine."""
     n0 = s["coarse_nodes"]
+    r = {"start": start}
     relaxed = solve("direct", ["--nodes", n0, "--relaxed", "--set", "gain_max=0.05", "--init",
-                               os.path.join(d, "direct", "solution.json")], "relaxed-coarse")
-    record = {"default_cost": direct["cost"]["total"], "default_tf": direct["tf"]}
-    record["kept"] = "default"
-    if relaxed and relaxed["converged"]:
-        check = relaxed.get("chattering", {})
-        record.update(relaxed_cost=relaxed["cost"]["total"],
-                      chattering_cost=check.get("cost", {}).get("total"),
-                      chattering_miss=check.get("target_miss"),
-                      mixed_intervals=check.get("mixed_intervals", "-"))
-        again = solve("direct", ["--nodes", n0, "--init",
-                                 os.path.join(d, "relaxed-coarse", "solution.json")],
-                      "escape-coarse")
-        if again and again["converged"]:
-            record["coarse_cost"] = again["cost"]["total"]
-            fine = solve("direct", ["--nodes", s["nodes"], "--init",
-                                    os.path.join(d, "escape-coarse", "solution.json")], "escape")
-            if fine and fine["converged"]:
-                record.update(escape_cost=fine["cost"]["total"], escape_tf=fine["tf"])
-                if fine["cost"]["total"] < direct["cost"]["total"]:
-                    shutil.rmtree(os.path.join(d, "direct-default"), ignore_errors=True)
-                    shutil.move(os.path.join(d, "direct"), os.path.join(d, "direct-default"))
-                    shutil.copytree(os.path.join(d, "escape"), os.path.join(d, "direct"))
-                    direct = fine
-                    record["kept"] = "escape"
+                               os.path.join(d, start, "solution.json")], "relaxed-coarse" + suffix)
+    if not (relaxed and relaxed["converged"]):
+        return r, None
+    check = relaxed.get("chattering", {})
+    r.update(relaxed_cost=relaxed["cost"]["total"],
+             chattering_cost=check.get("cost", {}).get("total"),
+             chattering_miss=check.get("target_miss"),
+             mixed_intervals=check.get("mixed_intervals", "-"))
+    again = solve("direct", ["--nodes", n0, "--init",
+                             os.path.join(d, "relaxed-coarse" + suffix, "solution.json")],
+                  "escape-coarse" + suffix)
+    if not (again and again["converged"]):
+        return r, None
+    r["coarse_cost"] = again["cost"]["total"]
+    fine = solve("direct", ["--nodes", s["nodes"], "--init",
+                            os.path.join(d, "escape-coarse" + suffix, "solution.json")],
+                 "escape" + suffix)
+    if not (fine and fine["converged"]):
+        return r, None
+    r.update(escape_cost=fine["cost"]["total"], escape_tf=fine["tf"])
+    return r, fine
+
+
+# Rounds of the escape, each from the best paper-grid solution so far, until one
+# gains less than 1e-4 of the cost (at most ESCAPE_ROUNDS): which local minimum
+# one round reaches depends on rounding-level differences (a change of the AD
+# Hessian's arithmetic moved Problem 7's first round from 75906 to 76447).
+ESCAPE_ROUNDS = 3
+
+
+def relaxation_escape(key, d, s, direct, solve):
+    record = {"default_cost": direct["cost"]["total"], "default_tf": direct["tf"],
+              "kept": "default", "kept_coarse": "direct-coarse", "rounds": []}
+    best, best_dir = direct, "direct"
+    for i in range(1, ESCAPE_ROUNDS + 1):
+        suffix = "" if i == 1 else "-%d" % i
+        r, fine = escape_round(d, s, best_dir, solve, suffix)
+        record["rounds"].append(r)
+        if fine is None or fine["cost"]["total"] >= best["cost"]["total"]:
+            break
+        gain = (best["cost"]["total"] - fine["cost"]["total"]) / abs(best["cost"]["total"])
+        best, best_dir = fine, "escape" + suffix
+        record.update(kept=best_dir, kept_coarse="escape-coarse" + suffix)
+        if gain < 1e-4:
+            break
+    # Round 1's figures at the top level, as before (the table of report.md).
+    record.update({k: v for k, v in record["rounds"][0].items() if k != "start"})
+    if best is not direct:
+        shutil.rmtree(os.path.join(d, "direct-default"), ignore_errors=True)
+        shutil.move(os.path.join(d, "direct"), os.path.join(d, "direct-default"))
+        shutil.copytree(os.path.join(d, best_dir), os.path.join(d, "direct"))
+        record["kept_cost"], record["kept_tf"] = best["cost"]["total"], best["tf"]
     with open(os.path.join(d, "escape.json"), "w") as f:
         json.dump(record, f, indent=1)
-    return direct
+    return best, record["kept_coarse"]
 
 def problem_pipeline(key, problem, out, s, log):
     d = os.path.join(out, "runs", key)
@@ -151,18 +181,26 @@ def problem_pipeline(key, problem, out, s, log):
         solve("direct", ["--nodes", s["coarse_nodes"]], "direct-coarse")
         coarse = ["--init", os.path.join(d, "direct-coarse", "solution.json")]
     direct = solve("direct", ["--nodes", s["nodes"]] + coarse, "direct")
+    kept_coarse = "direct-coarse"
     if coarse and direct and direct["converged"]:
-        direct = relaxation_escape(key, d, s, direct, solve)
+        direct, kept_coarse = relaxation_escape(key, d, s, direct, solve)
     methods = [("direct", direct, "direct")]
-    # Multiple shooting and the indirect method on the open-loop problem only:
-    # on the feedback problems an IPOPT iteration of multiple shooting costs
-    # about 1 s at 10 intervals (30 states x 10 controls of sensitivities), and
-    # the indirect method does not converge there (README, issue notes).
+    # Multiple shooting: on the open-loop problem with L-BFGS from the paper-grid
+    # solution; on the feedback problems L-BFGS did not converge in 400 iterations,
+    # so the difference Hessian, from the coarse classical solution on the same
+    # grid of held controls (the intervals of multiple shooting). The indirect
+    # method on the open-loop problems only: it does not converge on the feedback
+    # problems (README, issue notes).
     init = ["--init", os.path.join(d, "direct", "solution.json")]
     if key == "open_loop":
         methods.append(("multiple shooting", solve(
             "multiple-shooting", ["--nodes", s["ms_intervals"] + 1, "--max-iter", 500] + init,
             "ms"), "ms"))
+    elif coarse and s["coarse_nodes"] == s["ms_intervals"]:
+        methods.append(("multiple shooting", solve(
+            "multiple-shooting", ["--nodes", s["ms_intervals"] + 1, "--fd-hessian", "--max-iter",
+                                  100, "--max-wall", s["ms_wall"], "--init",
+                                  os.path.join(d, kept_coarse, "solution.json")], "ms"), "ms"))
     if key.startswith("open_loop"):
         methods.append(("indirect", solve("indirect", init + ["--max-wall", s["indirect_wall"]],
                                           "indirect"), "indirect"))
@@ -450,11 +488,15 @@ def local_minima_section(out, s):
         path = os.path.join(out, "runs", key, "escape.json")
         if os.path.exists(path):
             e = load(path)
-            rows.append("| %s | %s | %s | %s | %s | %s (%s m) | %s | %s | %s |" % (
-                label, fmt(e["default_cost"], 7), fmt(e["default_tf"], 5),
-                fmt(e.get("relaxed_cost"), 7), e.get("mixed_intervals", "-"),
-                fmt(e.get("chattering_cost"), 7), fmt(e.get("chattering_miss"), 2),
-                fmt(e.get("coarse_cost"), 7), fmt(e.get("escape_cost"), 7), e["kept"]))
+            start_cost = e["default_cost"]
+            for i, r in enumerate(e.get("rounds", [e])):
+                rows.append("| %s | %d | %s | %s | %s | %s (%s m) | %s | %s | %s |" % (
+                    label, i + 1, fmt(start_cost, 7), fmt(r.get("relaxed_cost"), 7),
+                    r.get("mixed_intervals", "-"), fmt(r.get("chattering_cost"), 7),
+                    fmt(r.get("chattering_miss"), 2), fmt(r.get("coarse_cost"), 7),
+                    fmt(r.get("escape_cost"), 7), e["kept"] if i == 0 else ""))
+                if r.get("escape_cost") is not None:
+                    start_cost = min(start_cost, r["escape_cost"])
     if not rows:
         return []
     n0, n = s["coarse_nodes"], s["nodes"]
@@ -465,9 +507,11 @@ def local_minima_section(out, s):
             "solution; its law, as a classical control chattering with 8 blocks per interval, "
             "is integrated by CVODES on the original problem (the check); the classical "
             "%d-node solve from its dominant control and the refinement to %d nodes follow. "
-            "The lower %d-node optimum is the table's `direct` solution." % (
-                n0, n, n0, n, n0, n, n),
-            "", "| problem | default cost (%d) | tf (s) | relaxed (%d) | intervals mixing two "
+            "Rounds repeat from the best %d-node solution so far until one gains less than "
+            "1e-4 of the cost (at most %d); the lowest %d-node optimum is the table's `direct` "
+            "solution (`kept`: the run it comes from)." % (
+                n0, n, n0, n, n0, n, n, ESCAPE_ROUNDS, n),
+            "", "| problem | round | start cost (%d) | relaxed (%d) | intervals mixing two "
             "controls | chattering check (target miss) | classical from it (%d) | escape (%d) | "
             "kept |" % (n, n0, n0, n),
             "|---|---|---|---|---|---|---|---|---|"] + rows + [""]

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <iostream>
+#include <random>
 
 #include "core/derivative_check.hpp"
 #include "direct/collocation.hpp"
@@ -150,6 +151,102 @@ TEST(MultipleShooting, ContinuityJacobianMatchesFiniteDifferences) {
   EXPECT_GT(analytic.block(k * nz, 0, nz, nz).cwiseAbs().maxCoeff(), 0.5);
   const DerivativeCheck c = check_jacobian_best_step(f, y, analytic);
   EXPECT_LE(c.max_error, 1e-6) << c.report();
+}
+
+// The difference Hessian of the Lagrangian sigma f + lambda . g against central
+// differences of the Lagrangian's exact gradient (sensitivities), on Problem 8
+// (feedback controls, chance constraints: every kind of block, including the
+// last node's constraints on (z_K, u_{K-1})) with 3 intervals, in the NLP's
+// scaled units. The two differ in step (sqrt(rtol) forward against the best
+// central step) and in what is differenced (each interval's gradient against
+// the whole Lagrangian's), and must agree to the forward difference's
+// accuracy (~1e-6); entries outside the declared structure must be zero.
+TEST(MultipleShooting, DifferenceHessianMatchesDifferencesOfTheLagrangianGradient) {
+  const auto p = load_problem("powered_descent_chance", {});
+  MultipleShootingOptions o;
+  o.intervals = 3;
+  const InitialGuess guess = default_initial_guess(p.ocp, 4);
+  MultipleShootingNlp nlp(p.ocp, o, guess);
+  const int n = nlp.num_variables(), m = nlp.num_constraints();
+  double f_typ;
+  std::vector<double> xs, gs;
+  nlp.typical_magnitudes(f_typ, xs, gs);
+  Eigen::VectorXd x(n);
+  nlp.initial_point(x.data());
+  // Off the feasible manifold, with gains so that the feedback terms are live.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> d(-1.0, 1.0);
+  for (int k = 0; k < o.intervals; ++k)
+    for (int i = 2; i < p.ocp->nu(); ++i) x(nlp.u_index(k) + i) = 2e-3 * d(rng);
+  x.segment(nlp.z_index(2), p.ocp->nz()) *= 1.01;
+  Eigen::VectorXd lambda(m);
+  for (int i = 0; i < m; ++i) lambda(i) = f_typ * d(rng) / gs[i];
+  const double sigma = 0.7;
+  // The columns of the last interval (z_2, u_2), z_3 and tf: every block kind.
+  std::vector<int> cols;
+  for (int j = nlp.z_index(2); j < n; ++j) cols.push_back(j);
+  const int nk = static_cast<int>(cols.size());
+  const auto grad_lagrangian = [&](const Eigen::VectorXd& y) -> Eigen::VectorXd {
+    Eigen::VectorXd xx = x;
+    for (int j = 0; j < nk; ++j) xx(cols[j]) = y(j) * xs[cols[j]];
+    Eigen::VectorXd g(n);
+    nlp.objective_gradient(xx.data(), g.data());
+    g = sigma * g + nlp.dense_jacobian(xx.data()).transpose() * lambda;
+    Eigen::VectorXd out(nk);
+    for (int j = 0; j < nk; ++j) out(j) = g(cols[j]) * xs[cols[j]] / f_typ;
+    return out;
+  };
+  std::vector<double> values(nlp.hessian_rows().size());
+  nlp.hessian_values(x.data(), sigma, lambda.data(), values.data());
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
+  for (std::size_t e = 0; e < values.size(); ++e) {
+    const int r = nlp.hessian_rows()[e], c = nlp.hessian_cols()[e];
+    ASSERT_GE(r, c) << "IPOPT takes the lower triangle";
+    const double v = values[e] * xs[r] * xs[c] / f_typ;
+    H(r, c) += v;
+    if (r != c) H(c, r) += v;
+  }
+  Eigen::MatrixXd Hk(nk, nk);
+  Eigen::VectorXd y(nk);
+  for (int j = 0; j < nk; ++j) {
+    y(j) = x(cols[j]) / xs[cols[j]];
+    for (int i = 0; i < nk; ++i) Hk(i, j) = H(cols[i], cols[j]);
+  }
+  // Gains of 2e-3 (scale 1 here) curve the Lagrangian strongly: a small central step.
+  const Eigen::MatrixXd R = central_difference(grad_lagrangian, y, 1e-6);
+  ASSERT_GT(Hk.cwiseAbs().maxCoeff(), 1e-3);
+  // Each entry against the larger of its row's and its column's largest entry:
+  // the entries span 1e-3 to 1e8 in these units, and a forward difference is
+  // accurate relative to the curvature around an entry, not to the entry itself.
+  const Eigen::VectorXd row_max = R.cwiseAbs().rowwise().maxCoeff();
+  double worst = 0.0;
+  int wi = 0, wj = 0;
+  for (int i = 0; i < nk; ++i)
+    for (int j = 0; j < nk; ++j) {
+      const double e = std::abs(Hk(i, j) - R(i, j)) / std::max({row_max(i), row_max(j), 1e-12});
+      if (e > worst) worst = e, wi = i, wj = j;
+    }
+  EXPECT_LE(worst, 1e-5) << "at (" << wi << ", " << wj << "): " << Hk(wi, wj) << " against "
+                         << R(wi, wj);
+}
+
+// On the double integrator (known discrete optimum, see above) the Newton
+// iteration with the difference Hessian reaches the same cost as L-BFGS, in
+// fewer iterations.
+TEST(MultipleShooting, DifferenceHessianSolvesTheDoubleIntegrator) {
+  const auto p = load_problem("double_integrator", {});
+  MultipleShootingOptions o;
+  o.intervals = 10;
+  const DirectSolution lbfgs = solve_multiple_shooting(p.ocp, o);
+  o.difference_hessian = true;
+  const DirectSolution newton = solve_multiple_shooting(p.ocp, o);
+  print("L-BFGS", lbfgs);
+  print("difference Hessian", newton);
+  ASSERT_TRUE(newton.summary.converged) << newton.summary.report();
+  ASSERT_TRUE(lbfgs.summary.converged) << lbfgs.summary.report();
+  const double h = 0.1;
+  EXPECT_NEAR(newton.cost.total, 6.0 / (1 - h * h), 1e-6);
+  EXPECT_LT(newton.summary.iterations, lbfgs.summary.iterations);
 }
 
 }  // namespace

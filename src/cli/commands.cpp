@@ -174,7 +174,7 @@ Action add_solve_command(CLI::App& app) {
     std::string config, method = "direct", scheme, init, out;
     int nodes = 0, max_iter = 3000, print_level = 0, arcs = 1, threads = 1;
     double max_wall = 600.0, tol = 1e-8;
-    bool lbfgs = false, no_scaling = false, relaxed = false;
+    bool lbfgs = false, no_scaling = false, relaxed = false, fd_hessian = false;
     int chattering_pieces = 8, lbfgs_history = 6;
     std::vector<std::string> overrides;
   };
@@ -199,6 +199,10 @@ Action add_solve_command(CLI::App& app) {
   cmd->add_option("--tol", a->tol, "NLP tolerance");
   cmd->add_flag("--lbfgs", a->lbfgs,
                 "L-BFGS Hessian approximation instead of the exact AD Hessian");
+  cmd->add_flag("--fd-hessian", a->fd_hessian,
+                "multiple shooting: the Lagrangian Hessian by forward differences of the exact "
+                "sensitivity gradient instead of L-BFGS (one sensitivity integration per "
+                "variable of an interval per iteration)");
   cmd->add_option("--lbfgs-history", a->lbfgs_history,
                   "L-BFGS (--lbfgs, and always for multiple shooting): correction pairs kept");
   cmd->add_flag("--no-scaling", a->no_scaling, "IPOPT's gradient-based scaling instead of ours");
@@ -240,6 +244,9 @@ Action add_solve_command(CLI::App& app) {
     options.ipopt.tol = a->tol;
     options.ipopt.exact_hessian = !a->lbfgs;
     if (a->lbfgs_history < 1) throw InputError("--lbfgs-history must be at least 1");
+    if (a->fd_hessian && a->method != "multiple-shooting")
+      throw InputError("--fd-hessian needs --method multiple-shooting");
+    if (a->fd_hessian && a->lbfgs) throw InputError("--fd-hessian and --lbfgs exclude each other");
     options.ipopt.lbfgs_history = a->lbfgs_history;
     options.ipopt.user_scaling = !a->no_scaling;
     options.ipopt.print_level = a->print_level;
@@ -294,6 +301,7 @@ Action add_solve_command(CLI::App& app) {
       MultipleShootingOptions ms;
       ms.intervals = options.nodes - 1;
       ms.ipopt = options.ipopt;
+      ms.difference_hessian = a->fd_hessian;
       sol = solve_multiple_shooting(problem.ocp, ms, start);
     } else {
       sol = solve_single_shooting_nlopt(problem.ocp, options.nodes - 1, 1e-10, a->max_iter, start);
