@@ -194,6 +194,14 @@ TEST(Jet, ElementaryFunctionsOneByOne) {
     }
 }
 
+// The gradient of output `i` of `composite` by a first-order Jet.
+Eigen::VectorXd composite_gradient(const Eigen::VectorXd& v, int i) {
+  Jet<double, 3> xj[3], yj[4];
+  ad::seed(v.data(), 3, 0, xj);
+  composite(xj, yj);
+  return Eigen::Vector3d(yj[i].v[0], yj[i].v[1], yj[i].v[2]);
+}
+
 // ---- second and third derivatives through nested Jets ----------------------------
 
 using J3 = Jet<double, 3>;
@@ -241,12 +249,7 @@ TEST(Jet, NestedSecondDerivativesMatchDifferencesOfTheGradient) {
       EXPECT_LE((H - H.transpose()).cwiseAbs().maxCoeff(), 1e-13 * std::max(1.0, H.norm()))
           << "output " << i << " at " << x.transpose();
       // Against central differences of the (first-order Jet) gradient.
-      const auto grad = [i](const Eigen::VectorXd& v) -> Eigen::VectorXd {
-        Jet<double, 3> xj[3], yj[4];
-        ad::seed(v.data(), 3, 0, xj);
-        composite(xj, yj);
-        return Eigen::Vector3d(yj[i].v[0], yj[i].v[1], yj[i].v[2]);
-      };
+      const auto grad = [i](const Eigen::VectorXd& v) { return composite_gradient(v, i); };
       const DerivativeCheck c = check_jacobian(grad, x, H, kFdStep);
       EXPECT_LE(c.max_error, 1e-7)
           << "output " << i << " at " << x.transpose() << ": " << c.report();
@@ -360,12 +363,7 @@ TEST(HessianJet, EqualsTheNestedJetAndDifferencesOnEveryOperation) {
       }
       EXPECT_LE((H - Hn).cwiseAbs().maxCoeff(), 1e-13 * std::max(1.0, Hn.norm()))
           << "output " << i << " at " << x.transpose();
-      const auto grad = [i](const Eigen::VectorXd& v) -> Eigen::VectorXd {
-        Jet<double, 3> xj[3], yj[4];
-        ad::seed(v.data(), 3, 0, xj);
-        composite(xj, yj);
-        return Eigen::Vector3d(yj[i].v[0], yj[i].v[1], yj[i].v[2]);
-      };
+      const auto grad = [i](const Eigen::VectorXd& v) { return composite_gradient(v, i); };
       const DerivativeCheck c = check_jacobian(grad, x, H, kFdStep);
       EXPECT_LE(c.max_error, 1e-7)
           << "output " << i << " at " << x.transpose() << ": " << c.report();

@@ -199,6 +199,26 @@ class OcpModel final : public Ocp {
     }
   }
 
+  // f (fj[i].a) and A (fj[i].v[k]) at (m, u) = (z[0..NX), u), each with its
+  // gradient over w = (m, u): the one AD evaluation F's Jacobian and the
+  // Hessian's w-P block need.
+  void f_and_A_over_w(const double* z, const double* u,
+                      ad::Jet<ad::Jet<double, NX + NU>, NX>* fj) const {
+    using W1 = ad::Jet<double, NX + NU>;
+    using JA = ad::Jet<W1, NX>;
+    JA mj[NX], uj[NU];
+    for (int i = 0; i < NX; ++i) {
+      mj[i] = JA(W1(z[i]));
+      mj[i].a.v[i] = 1.0;
+      mj[i].v[i] = W1(1.0);
+    }
+    for (int i = 0; i < NU; ++i) {
+      uj[i] = JA(W1(u[i]));
+      uj[i].a.v[NX + i] = 1.0;
+    }
+    linearized_f(system_.model, mj, uj, fj);
+  }
+
   // F's Jacobians for a moment system, using that F is affine in P:
   //   d m'/dw = D_w f,  d m'/dP = 0,
   //   d P'/dw_r = (D_r A) P + P (D_r A)^T + D_r(G G^T),
@@ -213,17 +233,8 @@ class OcpModel final : public Ocp {
     using JA = ad::Jet<W1, NX>;
     const auto& model = system_.model;
     system_.F(z, u, dz);  // the values exactly as rhs computes them
-    JA mj[NX], uj[NU], fj[NX];
-    for (int i = 0; i < NX; ++i) {
-      mj[i] = JA(W1(z[i]));
-      mj[i].a.v[i] = 1.0;
-      mj[i].v[i] = W1(1.0);
-    }
-    for (int i = 0; i < NU; ++i) {
-      uj[i] = JA(W1(u[i]));
-      uj[i].a.v[NX + i] = 1.0;
-    }
-    linearized_f(model, mj, uj, fj);
+    JA fj[NX];
+    f_and_A_over_w(z, u, fj);
     W1 w[NW], g[NX * NG];
     for (int r = 0; r < NW; ++r) {
       w[r] = W1(r < NX ? z[r] : u[r - NX]);
@@ -332,19 +343,8 @@ class OcpModel final : public Ocp {
 
     // w-P block: d/dw of dphi/dp_e = 2 sum_i (A_ij S_ik + [k != j] A_ik S_ij), e = (k, j), k <= j.
     {
-      using W1 = ad::Jet<double, NW>;
-      using JA = ad::Jet<W1, NX>;
-      JA mj[NX], uj[NU], fj[NX];
-      for (int i = 0; i < NX; ++i) {
-        mj[i] = JA(W1(z[i]));
-        mj[i].a.v[i] = 1.0;
-        mj[i].v[i] = W1(1.0);
-      }
-      for (int i = 0; i < NU; ++i) {
-        uj[i] = JA(W1(u[i]));
-        uj[i].a.v[NX + i] = 1.0;
-      }
-      linearized_f(model, mj, uj, fj);
+      ad::Jet<ad::Jet<double, NW>, NX> fj[NX];
+      f_and_A_over_w(z, u, fj);
       // dA[i][k] = D_w A_ik.
       for (int k = 0; k < NX; ++k)
         for (int j = k; j < NX; ++j) {
