@@ -188,9 +188,7 @@ def problem_pipeline(key, problem, out, s, log):
     # Multiple shooting: on the open-loop problem with L-BFGS from the paper-grid
     # solution; on the feedback problems L-BFGS did not converge in 400 iterations,
     # so the difference Hessian, from the coarse classical solution on the same
-    # grid of held controls (the intervals of multiple shooting). The indirect
-    # method on the open-loop problems only: it does not converge on the feedback
-    # problems (README, issue notes).
+    # grid of held controls (the intervals of multiple shooting).
     init = ["--init", os.path.join(d, "direct", "solution.json")]
     if key == "open_loop":
         methods.append(("multiple shooting", solve(
@@ -204,6 +202,12 @@ def problem_pipeline(key, problem, out, s, log):
     if key.startswith("open_loop"):
         methods.append(("indirect", solve("indirect", init + ["--max-wall", s["indirect_wall"]],
                                           "indirect"), "indirect"))
+    elif coarse:
+        # On the feedback problems the indirect method fails (README: H_uu not
+        # negative definite at the direct solution's costates); its row says so.
+        methods.append(("indirect", solve("indirect", init + ["--arcs", 20, "--max-wall",
+                                                              s["indirect_wall"]], "indirect"),
+                        "indirect"))
     for method, sol, sub in methods:
         row = {"problem": key, "method": method, "converged": bool(sol and sol["converged"])}
         # A solve that did not converge is reported as such, without its last
