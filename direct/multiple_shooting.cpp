@@ -122,10 +122,6 @@ MultipleShootingNlp::MultipleShootingNlp(std::shared_ptr<const Ocp> ocp,
   if (free_tf_) x0_(n_ - 1) = std::clamp(guess.tf, o.data().tf.min, o.data().tf.max);
   typ_ = state_magnitudes(o, Z);
   integrator_ = std::make_unique<CvodesIntegrator>(ocp_, tight_integration(opt_.rtol, typ_));
-  z_mid_.resize(K_);
-  z_end_.resize(K_);
-  S_mid_.resize(K_);
-  S_end_.resize(K_);
   jacobian_entries(nullptr, [&](int r, int c, double) {
     jac_rows_.push_back(r);
     jac_cols_.push_back(c);
@@ -158,38 +154,15 @@ int MultipleShootingNlp::hessian_slot(int r, int c) const {
   return hess_slot_.at(std::make_pair(r, c));
 }
 
-bool MultipleShootingNlp::interval_gradients(const Eigen::VectorXd& x, double sigma,
+void MultipleShootingNlp::interval_gradients(const double* x, const IntervalFlows& f, double sigma,
                                              const double* lambda,
-                                             std::vector<Eigen::VectorXd>& G) {
-  SensitivityRequest request;
-  for (int i = 0; i < nz_; ++i) request.initial.push_back(i);
-  for (int i = 0; i < nu_; ++i) request.control_values.push_back(i);
-  request.tf = free_tf_;
-  const int np = nw_ + (free_tf_ ? 1 : 0);
-  const double T = tf(x.data()) * ds_;
-  static const std::vector<double> output = {0.5, 1.0};
-  Eigen::MatrixXd S0 = Eigen::MatrixXd::Zero(nz_, np);
-  S0.leftCols(nz_).setIdentity();
+                                             std::vector<Eigen::VectorXd>& G) const {
   G.resize(K_);
-  try {
-    for (int k = 0; k < K_; ++k) {
-      const Eigen::VectorXd zk = x.segment(z_index(k), nz_);
-      const ControlLaw law = ControlLaw::constant(x.segment(u_index(k), nu_));
-      const Trajectory t = integrator_->integrate(zk, T, law, output, request);
-      G[k] = Eigen::VectorXd::Zero(np);
-      if (sigma != 0.0) {
-        simpson_running_cost(*ocp_, T, {zk.data(), t.z.col(0).data(), t.z.col(1).data()},
-                             x.data() + u_index(k), {&S0, &t.sensitivity[0], &t.sensitivity[1]},
-                             nz_, free_tf_ ? nw_ : -1, 1.0, &G[k]);
-        G[k] *= sigma;
-      }
-      G[k].noalias() -=
-          t.sensitivity[1].transpose() * Eigen::Map<const Eigen::VectorXd>(lambda + k * nz_, nz_);
-    }
-  } catch (const std::exception&) {
-    return false;
+  for (int k = 0; k < K_; ++k) {
+    G[k] = sigma * interval_cost_gradient(x, k, f);
+    G[k].noalias() -=
+        f.S_end[k].transpose() * Eigen::Map<const Eigen::VectorXd>(lambda + k * nz_, nz_);
   }
-  return true;
 }
 
 void MultipleShootingNlp::hessian_values(const double* x, double sigma, const double* lambda,
@@ -197,11 +170,15 @@ void MultipleShootingNlp::hessian_values(const double* x, double sigma, const do
   std::fill(values, values + hess_rows_.size(), 0.0);
   const Eigen::Map<const Eigen::VectorXd> xv(x, n_);
   const int np = nw_ + (free_tf_ ? 1 : 0);
-  std::vector<Eigen::VectorXd> G0, G1;
-  if (!interval_gradients(xv, sigma, lambda, G0)) {
+  // The base point's flows are the cache (IPOPT has evaluated the gradient there).
+  integrate(x);
+  if (cache_failed_) {
     std::fill(values, values + hess_rows_.size(), nan);
     return;
   }
+  std::vector<Eigen::VectorXd> G0, G1;
+  interval_gradients(x, flows_, sigma, lambda, G0);
+  IntervalFlows perturbed;
   // B_k: the Hessian of interval k's Lagrangian in (z_k, u_k, tf), column by
   // column, each variable stepped by hessian_step times its magnitude.
   std::vector<Eigen::MatrixXd> B(K_, Eigen::MatrixXd::Zero(np, np));
@@ -218,10 +195,11 @@ void MultipleShootingNlp::hessian_values(const double* x, double sigma, const do
       h = rel * std::max(1.0, xv(n_ - 1));
       xp(n_ - 1) += h;
     }
-    if (!interval_gradients(xp, sigma, lambda, G1)) {
+    if (!integrate_intervals(xp.data(), perturbed)) {
       std::fill(values, values + hess_rows_.size(), nan);
       return;
     }
+    interval_gradients(xp.data(), perturbed, sigma, lambda, G1);
     for (int k = 0; k < K_; ++k) B[k].col(j) = (G1[k] - G0[k]) / h;
   }
   // G's last entry is d/dT_k, T_k = tf ds.
@@ -278,12 +256,8 @@ void MultipleShootingNlp::initial_point(double* x) const {
   std::copy(x0_.data(), x0_.data() + n_, x);
 }
 
-void MultipleShootingNlp::integrate(const double* x) {
+bool MultipleShootingNlp::integrate_intervals(const double* x, IntervalFlows& f) {
   const Eigen::Map<const Eigen::VectorXd> xv(x, n_);
-  if (cache_valid_ && cached_x_ == xv) return;
-  cached_x_ = xv;
-  cache_valid_ = true;
-  cache_failed_ = false;
   SensitivityRequest request;
   for (int i = 0; i < nz_; ++i) request.initial.push_back(i);
   for (int i = 0; i < nu_; ++i) request.control_values.push_back(i);
@@ -292,21 +266,46 @@ void MultipleShootingNlp::integrate(const double* x) {
   // the integrator's laws on [0, 1] serve unchanged.
   const double Tk = tf(x) * ds_;
   static const std::vector<double> output = {0.5, 1.0};
+  f.z_mid.resize(K_);
+  f.z_end.resize(K_);
+  f.S_mid.resize(K_);
+  f.S_end.resize(K_);
   try {
     for (int k = 0; k < K_; ++k) {
       const Eigen::VectorXd zk = xv.segment(z_index(k), nz_);
       const ControlLaw law = ControlLaw::constant(xv.segment(u_index(k), nu_));
       const Trajectory t = integrator_->integrate(zk, Tk, law, output, request);
-      z_mid_[k] = t.z.col(0);
-      z_end_[k] = t.z.col(1);
-      S_mid_[k] = t.sensitivity[0];
-      S_end_[k] = t.sensitivity[1];
+      f.z_mid[k] = t.z.col(0);
+      f.z_end[k] = t.z.col(1);
+      f.S_mid[k] = t.sensitivity[0];
+      f.S_end[k] = t.sensitivity[1];
     }
   } catch (const std::exception&) {
-    // IPOPT treats the non-finite values that follow as a failed trial step
-    // and backtracks.
-    cache_failed_ = true;
+    return false;
   }
+  return true;
+}
+
+void MultipleShootingNlp::integrate(const double* x) {
+  const Eigen::Map<const Eigen::VectorXd> xv(x, n_);
+  if (cache_valid_ && cached_x_ == xv) return;
+  cached_x_ = xv;
+  cache_valid_ = true;
+  // IPOPT treats the non-finite values that follow a failure as a failed
+  // trial step and backtracks.
+  cache_failed_ = !integrate_intervals(x, flows_);
+}
+
+Eigen::VectorXd MultipleShootingNlp::interval_cost_gradient(const double* x, int k,
+                                                            const IntervalFlows& f) const {
+  const int np = nw_ + (free_tf_ ? 1 : 0);
+  Eigen::MatrixXd S0 = Eigen::MatrixXd::Zero(nz_, np);
+  S0.leftCols(nz_).setIdentity();
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(np);
+  simpson_running_cost(*ocp_, tf(x) * ds_, {x + z_index(k), f.z_mid[k].data(), f.z_end[k].data()},
+                       x + u_index(k), {&S0, &f.S_mid[k], &f.S_end[k]}, nz_, free_tf_ ? nw_ : -1,
+                       1.0, &g);
+  return g;
 }
 
 double MultipleShootingNlp::objective(const double* x) {
@@ -315,7 +314,8 @@ double MultipleShootingNlp::objective(const double* x) {
   const double T = tf(x) * ds_;
   double J = ocp_->terminal_cost(x + z_index(K_));
   for (int k = 0; k < K_; ++k)
-    J += simpson_running_cost(*ocp_, T, {x + z_index(k), z_mid_[k].data(), z_end_[k].data()},
+    J += simpson_running_cost(*ocp_, T,
+                              {x + z_index(k), flows_.z_mid[k].data(), flows_.z_end[k].data()},
                               x + u_index(k), {nullptr, nullptr, nullptr}, 0, -1, 0.0, nullptr);
   return J;
 }
@@ -327,16 +327,8 @@ void MultipleShootingNlp::objective_gradient(const double* x, double* grad) {
     return;
   }
   std::fill(grad, grad + n_, 0.0);
-  const double T = tf(x) * ds_;
-  const int np = nw_ + (free_tf_ ? 1 : 0);
-  Eigen::MatrixXd S0 = Eigen::MatrixXd::Zero(nz_, np);
-  S0.leftCols(nz_).setIdentity();
-  Eigen::VectorXd g(np);
   for (int k = 0; k < K_; ++k) {
-    g.setZero();
-    simpson_running_cost(*ocp_, T, {x + z_index(k), z_mid_[k].data(), z_end_[k].data()},
-                         x + u_index(k), {&S0, &S_mid_[k], &S_end_[k]}, nz_, free_tf_ ? nw_ : -1,
-                         1.0, &g);
+    const Eigen::VectorXd g = interval_cost_gradient(x, k, flows_);
     for (int j = 0; j < nw_; ++j) grad[z_index(k) + j] += g(j);  // z_k, u_k are adjacent
     if (free_tf_) grad[n_ - 1] += ds_ * g(nw_);
   }
@@ -352,7 +344,7 @@ void MultipleShootingNlp::constraints(const double* x, double* g) {
     return;
   }
   for (int k = 0; k < K_; ++k)
-    for (int i = 0; i < nz_; ++i) g[k * nz_ + i] = x[z_index(k + 1) + i] - z_end_[k](i);
+    for (int i = 0; i < nz_; ++i) g[k * nz_ + i] = x[z_index(k + 1) + i] - flows_.z_end[k](i);
   double* gc = g + num_continuity_rows();
   for (int k = 0; k <= K_ && nc_ > 0; ++k)
     ocp_->path_constraints(x + z_index(k), x + u_index(std::min(k, K_ - 1)), gc + k * nc_);
@@ -363,7 +355,7 @@ void MultipleShootingNlp::jacobian_entries(const double* x, Emit&& emit) {
   const bool values = x != nullptr;
   for (int k = 0; k < K_; ++k) {
     const int r0 = k * nz_;
-    const Eigen::MatrixXd* S = values ? &S_end_[k] : nullptr;
+    const Eigen::MatrixXd* S = values ? &flows_.S_end[k] : nullptr;
     auto s = [&](int i, int j) { return values ? -(*S)(i, j) : 0.0; };
     for (int j = 0; j < nw_; ++j)  // z_k, then u_k
       for (int i = 0; i < nz_; ++i) emit(r0 + i, z_index(k) + j, s(i, j));
@@ -408,7 +400,7 @@ Eigen::MatrixXd MultipleShootingNlp::dense_jacobian(const double* x) {
 Eigen::VectorXd MultipleShootingNlp::midpoint_state(const double* x, int k) {
   integrate(x);
   if (cache_failed_) return Eigen::VectorXd::Constant(nz_, nan);
-  return z_mid_.at(k);
+  return flows_.z_mid.at(k);
 }
 
 void MultipleShootingNlp::typical_magnitudes(double& objective, std::vector<double>& xs,

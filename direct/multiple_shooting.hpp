@@ -95,12 +95,22 @@ class MultipleShootingNlp final : public NlpProblem {
   Eigen::VectorXd midpoint_state(const double* x, int k);
 
  private:
+  // Per interval, z and its sensitivities (columns: z_k, u_k, then T_k = tf ds)
+  // at the middle and the end.
+  struct IntervalFlows {
+    std::vector<Eigen::VectorXd> z_mid, z_end;
+    std::vector<Eigen::MatrixXd> S_mid, S_end;
+  };
+  // Every interval's flow at x into f; false if an integration failed.
+  bool integrate_intervals(const double* x, IntervalFlows& f);
+  // The same at x into the cache, unless it holds x already.
   void integrate(const double* x);
-  // G_k = d/d(z_k, u_k, T_k) of sigma J_k - lambda_k . z_end,k (T_k = tf ds, last
-  // entry when tf is free) at x, from a fresh sensitivity integration; false if
-  // it failed.
-  bool interval_gradients(const Eigen::VectorXd& x, double sigma, const double* lambda,
-                          std::vector<Eigen::VectorXd>& G);
+  // d/d(z_k, u_k, T_k) of interval k's Simpson running cost, from its flows.
+  Eigen::VectorXd interval_cost_gradient(const double* x, int k, const IntervalFlows& f) const;
+  // G_k = d/d(z_k, u_k, T_k) of sigma J_k - lambda_k . z_end,k (T_k last, when
+  // tf is free), from the flows at x.
+  void interval_gradients(const double* x, const IntervalFlows& f, double sigma,
+                          const double* lambda, std::vector<Eigen::VectorXd>& G) const;
   int hessian_slot(int r, int c) const;
   // Visits the Jacobian's entries in storage order; x = nullptr: structure only.
   template <class Emit>
@@ -115,12 +125,10 @@ class MultipleShootingNlp final : public NlpProblem {
   std::vector<int> jac_rows_, jac_cols_, hess_rows_, hess_cols_;
   std::map<std::pair<int, int>, int> hess_slot_;  // (row >= col) -> entry
   std::unique_ptr<CvodesIntegrator> integrator_;
-  // The integration at `cached_x_`: per interval, z and its sensitivities
-  // (columns: z_k, u_k, then tf_k = tf ds) at the middle and the end.
+  // The integration at `cached_x_`.
   Eigen::VectorXd cached_x_;
   bool cache_valid_ = false, cache_failed_ = false;
-  std::vector<Eigen::VectorXd> z_mid_, z_end_;
-  std::vector<Eigen::MatrixXd> S_mid_, S_end_;
+  IntervalFlows flows_;
 };
 
 }  // namespace statlin

@@ -269,10 +269,22 @@ T cubic_test(const T& a, const T& b) {
   return sin(a * b) * exp(0.5 * a) / (1.0 + b * b) + sqrt(2.0 + a * a * b);
 }
 
+using L1 = Jet<double, 2>;
+using L2 = Jet<L1, 2>;
+using L3 = Jet<L2, 2>;
+
+// cubic_test through the triple-nested Jet, every level seeded with x.
+L3 cubic_third_order(const Eigen::Vector2d& x) {
+  L1 i1[2];
+  ad::seed(x.data(), 2, 0, i1);
+  L2 i2[2];
+  ad::seed(i1, 2, 0, i2);
+  L3 i3[2];
+  ad::seed(i2, 2, 0, i3);
+  return cubic_test(i3[0], i3[1]);
+}
+
 TEST(Jet, TripleNestedThirdDerivatives) {
-  using L1 = Jet<double, 2>;
-  using L2 = Jet<L1, 2>;
-  using L3 = Jet<L2, 2>;
   const auto hessian = [](const Eigen::VectorXd& x) -> Eigen::VectorXd {
     L1 i1[2];
     ad::seed(x.data(), 2, 0, i1);
@@ -286,13 +298,7 @@ TEST(Jet, TripleNestedThirdDerivatives) {
   };
   for (const Eigen::Vector2d& x :
        {Eigen::Vector2d(0.4, 0.9), Eigen::Vector2d(-0.7, 1.3), Eigen::Vector2d(1.1, -0.5)}) {
-    L1 i1[2];
-    ad::seed(x.data(), 2, 0, i1);
-    L2 i2[2];
-    ad::seed(i1, 2, 0, i2);
-    L3 i3[2];
-    ad::seed(i2, 2, 0, i3);
-    const L3 y = cubic_test(i3[0], i3[1]);
+    const L3 y = cubic_third_order(x);
     EXPECT_NEAR(ad::value_of(y), cubic_test(x(0), x(1)), 1e-15);
     double T3[2][2][2];
     for (int p = 0; p < 2; ++p)
@@ -377,9 +383,6 @@ TEST(HessianJet, EqualsTheNestedJetAndDifferencesOnEveryOperation) {
 TEST(HessianJet, AsTheScalarOfAJetGivesThirdDerivatives) {
   using HJ = ad::HessianJet<2>;
   using JH = Jet<HJ, 2>;
-  using L1 = Jet<double, 2>;
-  using L2 = Jet<L1, 2>;
-  using L3 = Jet<L2, 2>;
   const auto hessian = [](const Eigen::VectorXd& x) -> Eigen::VectorXd {
     const HJ y = cubic_test(HJ::variable(x(0), 0), HJ::variable(x(1), 1));
     Eigen::VectorXd h(4);
@@ -395,13 +398,7 @@ TEST(HessianJet, AsTheScalarOfAJetGivesThirdDerivatives) {
       xj[p].v[p] = HJ(1.0);
     }
     const JH y = cubic_test(xj[0], xj[1]);
-    L1 i1[2];
-    ad::seed(x.data(), 2, 0, i1);
-    L2 i2[2];
-    ad::seed(i1, 2, 0, i2);
-    L3 i3[2];
-    ad::seed(i2, 2, 0, i3);
-    const L3 ref = cubic_test(i3[0], i3[1]);
+    const L3 ref = cubic_third_order(x);
     EXPECT_NEAR(ad::value_of(y), cubic_test(x(0), x(1)), 1e-15);
     Eigen::MatrixXd analytic(4, 2);
     for (int p = 0; p < 2; ++p)
