@@ -192,6 +192,36 @@ std::string NlpSummary::report() const {
   return s.str();
 }
 
+namespace {
+// "name=value" with the type IPOPT registered for name.
+void set_extra_option(Ipopt::IpoptApplication& app, const std::string& entry) {
+  const auto eq = entry.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw InputError("IPOPT option '" + entry + "' must be name=value");
+  const std::string name = entry.substr(0, eq), value = entry.substr(eq + 1);
+  const Ipopt::SmartPtr<const Ipopt::RegisteredOption> reg = app.RegOptions()->GetOption(name);
+  if (!Ipopt::IsValid(reg)) throw InputError("IPOPT has no option '" + name + "'");
+  auto opt = app.Options();
+  std::size_t used = 0;
+  bool ok = false;
+  try {
+    switch (reg->Type()) {
+      case Ipopt::OT_Integer:
+        ok = opt->SetIntegerValue(name, std::stoi(value, &used)) && used == value.size();
+        break;
+      case Ipopt::OT_Number:
+        ok = opt->SetNumericValue(name, std::stod(value, &used)) && used == value.size();
+        break;
+      default:
+        ok = opt->SetStringValue(name, value);
+    }
+  } catch (const std::exception&) {
+    ok = false;
+  }
+  if (!ok) throw InputError("IPOPT option '" + name + "' does not take the value '" + value + "'");
+}
+}  // namespace
+
 NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
   NlpResult result;
   double eval_s = 0.0;
@@ -229,6 +259,7 @@ NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
     opt->SetStringValue("mu_strategy", "monotone");
     opt->SetNumericValue("mu_init", 1e-6);
   }
+  for (const std::string& entry : options.extra) set_extra_option(*app, entry);
   const auto start = Clock::now();
   // "": no ipopt.opt from the working directory, which would silently override
   // the options above and make results depend on where statlin runs.

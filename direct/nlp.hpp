@@ -68,6 +68,11 @@ struct IpoptOptions {
   // small bound pushes and barrier parameter) when its sizes match the NLP:
   // a neighbouring solution, e.g. the previous step of a continuation.
   std::optional<NlpPoint> warm_start;
+  // Further IPOPT options as name=value, applied after the ones above (so they
+  // win): for measurements and for options statlin has no key for. The type
+  // (integer, number, string) is IPOPT's registered one; an unknown name or a
+  // value of the wrong type is an InputError naming it.
+  std::vector<std::string> extra;
 };
 
 // Ceres-style summary of what the NLP solver did.

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "cli_run.hpp"
 #include "config/config.hpp"
 #include "registry.hpp"
@@ -482,6 +484,38 @@ TEST(Cli, SetOverridesAndTomlFilesAreApplied) {
 }
 
 // ---- solver failure -------------------------------------------------------------------
+
+// --ipopt-option goes to IPOPT after statlin's own options: max_iter=3 overrides
+// --max-iter's default (3000), so the solve stops unconverged after 3 iterations.
+// A name IPOPT does not know, or a value of the wrong type, is bad input.
+TEST(Cli, IpoptOptionIsAppliedLastAndChecked) {
+  st::TempDir dir;
+  const std::string out = dir / "out";
+  const auto r = st::run_statlin({"solve", "powered_descent_open_loop", "--nodes", "11",
+                                  "--ipopt-option", "max_iter=3", "--out", out},
+                                 dir);
+  EXPECT_EQ(r.code, 1) << r.err;
+  const auto sol = nlohmann::json::parse(st::read_text(out + "/solution.json"));
+  EXPECT_EQ(sol["converged"], false);
+  EXPECT_EQ(sol["iterations"], 3);
+  for (const auto& [option, needle] :
+       std::vector<std::pair<std::string, std::string>>{{"max_iter=two", "max_iter"},
+                                                        {"tol=1e-8x", "tol"},
+                                                        {"no_such_option=1", "no_such_option"},
+                                                        {"mu_strategy=sideways", "mu_strategy"},
+                                                        {"max_iter", "name=value"}}) {
+    SCOPED_TRACE(option);
+    const std::string bad = dir / "bad";
+    const auto b = st::run_statlin(
+        {"solve", "double_integrator", "--nodes", "11", "--ipopt-option", option, "--out", bad},
+        dir);
+    EXPECT_EQ(b.code, 2) << b.err;
+    const auto lines = st::lines_of(b.err);
+    ASSERT_EQ(lines.size(), 1u) << b.err;
+    EXPECT_NE(lines[0].find(needle), std::string::npos) << lines[0];
+    EXPECT_FALSE(fs::exists(bad));
+  }
+}
 
 TEST(Cli, SolverFailureExitCode1AtTime) {
   st::TempDir dir;

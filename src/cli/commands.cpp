@@ -176,7 +176,7 @@ Action add_solve_command(CLI::App& app) {
     double max_wall = 600.0, tol = 1e-8;
     bool lbfgs = false, no_scaling = false, relaxed = false, fd_hessian = false;
     int chattering_pieces = 8, lbfgs_history = 6;
-    std::vector<std::string> overrides;
+    std::vector<std::string> overrides, ipopt_options;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("solve", "solve the SL optimal control problem");
@@ -207,6 +207,8 @@ Action add_solve_command(CLI::App& app) {
                   "L-BFGS (--lbfgs, and always for multiple shooting): correction pairs kept");
   cmd->add_flag("--no-scaling", a->no_scaling, "IPOPT's gradient-based scaling instead of ours");
   cmd->add_option("--print-level", a->print_level, "IPOPT print level (0-12)");
+  cmd->add_option("--ipopt-option", a->ipopt_options,
+                  "a further IPOPT option, name=value (repeatable; applied last)");
   cmd->add_flag("--relaxed", a->relaxed,
                 "direct: the relaxed problem, controls (u_a, u_b, alpha) with the weighted "
                 "dynamics of chattering between them (a diagnostic: --init takes an original "
@@ -250,6 +252,7 @@ Action add_solve_command(CLI::App& app) {
     options.ipopt.lbfgs_history = a->lbfgs_history;
     options.ipopt.user_scaling = !a->no_scaling;
     options.ipopt.print_level = a->print_level;
+    options.ipopt.extra = a->ipopt_options;
     std::optional<InitialGuess> guess;
     std::optional<StoredSolution> stored_init;
     if (!a->init.empty()) {
