@@ -109,7 +109,8 @@ target_link_libraries(statlin_continuation PUBLIC statlin_shooting statlin_direc
 
 # ---- command line ----------------------------------------------------------------
 add_executable(statlin src/cli/main.cpp src/cli/commands.cpp src/cli/solution_files.cpp
-  src/cli/accessibility_command.cpp src/cli/continue_command.cpp src/cli/compare_command.cpp)
+  src/cli/accessibility_command.cpp src/cli/continue_command.cpp src/cli/compare_command.cpp
+  src/cli/pmp_command.cpp)
 target_link_libraries(statlin PRIVATE statlin_problems statlin_direct statlin_shooting
   statlin_continuation CLI11::CLI11 statlin_warnings)
 

@@ -2,7 +2,9 @@
 // Pontryagin's maximum condition checked a posteriori on an extremal: at each
 // sample, H~ at the computed control against H~ at sampled admissible
 // controls. A maximiser gives gap = max_samples H~(v) - H~(u*) <= 0.
+#include <cmath>
 #include <string>
+#include <vector>
 
 #include "shooting/hamiltonian.hpp"
 #include "shooting/shooting_function.hpp"
@@ -24,5 +26,45 @@ struct MaximumConditionCheck {
 MaximumConditionCheck check_maximum_condition(const Hamiltonian& h, const Extremal& e,
                                               int samples_per_node = 1000, int max_nodes = 60,
                                               unsigned seed = 1);
+
+// Pontryagin's necessary conditions at every sample of a trajectory with a
+// costate that was not computed by the indirect method — typically a direct
+// solution with its multiplier estimates: is it near an extremal, and where
+// not? H is the problem's Hamiltonian without the indirect method's barriers
+// (lambda . F - l), so that controls on the bounds have finite values.
+struct PontryaginNode {
+  double t = 0.0;
+  double H = 0.0;        // lambda . F - l at (z, lambda, u)
+  double H_scale = 0.0;  // sum_i |lambda_i F_i|: the size of the terms H balances
+  // Smooth maximisation only (NaN otherwise): |dH/du| over the controls that
+  // are not held at a box bound by an outward gradient, and the largest
+  // eigenvalue of H_uu on them (Legendre-Clebsch: <= 0).
+  double dH_du = std::nan("");
+  double lc_max_eigenvalue = std::nan("");
+  // The problem's own maximisation started at u: the increase of H it finds
+  // and how far it moves u (inf-norm); NaN with `ascent_error` when it fails.
+  double ascent_gain = std::nan(""), ascent_step = std::nan("");
+  std::string ascent_error;
+  // max H(v) - H(u) over sampled admissible controls v (those that satisfy
+  // the path constraints at z, for problems that have them).
+  double sampled_gap = -1e300;
+};
+
+struct PontryaginCheck {
+  std::vector<PontryaginNode> nodes;
+  // Free final time and an autonomous problem: H = 0 on an extremal; in
+  // general H is constant. Spread = (max H - min H) / max H_scale.
+  double H_min = 0.0, H_max = 0.0, H_scale = 0.0, H_spread = 0.0;
+  int lc_violations = 0;    // nodes with lc_max_eigenvalue > 1e-9 |H_uu|
+  int ascent_failures = 0;  // nodes where the maximisation from u fails
+  double worst_sampled_gap = -1e300, worst_sampled_gap_t = 0.0;
+  double worst_ascent_gain = 0.0, worst_ascent_gain_t = 0.0;
+  int samples_per_node = 0;
+};
+
+// `e` carries the trajectory (z, costate and u in the solver's form on the
+// normalised times s, and tf); e.arc and e.hamiltonian are not used.
+PontryaginCheck check_pontryagin(const Hamiltonian& h, const Extremal& e,
+                                 int samples_per_node = 1000, unsigned seed = 1);
 
 }  // namespace statlin

@@ -3,6 +3,9 @@
 // a start from a direct solution.json, and bad input.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+
 #include <nlohmann/json.hpp>
 
 #include "cli_run.hpp"
@@ -54,6 +57,40 @@ TEST(CliIndirect, BadArcsIsExitCode2) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--arcs"), std::string::npos);
   EXPECT_FALSE(std::filesystem::exists(dir / "x/solution.json"));
+}
+
+// `statlin pmp` on a direct solution: pmp.csv has a row per node with the
+// documented columns, pmp.json the summary; a solution without its costate is
+// bad input and writes nothing.
+TEST(CliPmp, ChecksADirectSolutionNodeByNode) {
+  st::TempDir dir;
+  const auto solve =
+      st::run_statlin({"solve", "double_integrator", "--nodes", "21", "--out", dir / "d"}, dir);
+  ASSERT_EQ(solve.code, 0) << solve.err;
+  const auto r = st::run_statlin({"pmp", dir / "d/solution.json", "--out", dir / "pmp"}, dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto lines = st::lines_of(st::read_text(dir / "pmp/pmp.csv"));
+  ASSERT_EQ(lines.size(), 22u);
+  EXPECT_EQ(
+      lines[0],
+      "t,H,H_scale,dH_du,lc_max_eigenvalue,ascent_gain,ascent_step,ascent_failed,sampled_gap");
+  const auto j = read_json(dir / "pmp/pmp.json");
+  EXPECT_EQ(j.at("nodes"), 21);
+  EXPECT_EQ(j.at("lc_violations"), 0);
+  EXPECT_NEAR(j.at("H_min").get<double>(), 18.0, 0.4);  // H = 18 on the extremal
+  EXPECT_NEAR(j.at("H_max").get<double>(), 18.0, 0.4);
+
+  auto stored = read_json(dir / "d/solution.json");
+  stored.erase("costate");
+  {
+    std::ofstream out(dir / "nocostate.json");
+    out << stored.dump();
+  }
+  const auto bad = st::run_statlin({"pmp", dir / "nocostate.json", "--out", dir / "bad"}, dir);
+  EXPECT_EQ(bad.code, 2) << bad.err;
+  ASSERT_EQ(st::lines_of(bad.err).size(), 1u) << bad.err;
+  EXPECT_NE(bad.err.find("costate"), std::string::npos) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "bad"));
 }
 
 }  // namespace

@@ -15,5 +15,6 @@ Action add_mc_command(CLI::App& app);
 Action add_accessibility_command(CLI::App& app);  // src/cli/accessibility_command.cpp
 Action add_continue_command(CLI::App& app);       // src/cli/continue_command.cpp
 Action add_compare_command(CLI::App& app);        // src/cli/compare_command.cpp
+Action add_pmp_command(CLI::App& app);            // src/cli/pmp_command.cpp
 
 }  // namespace statlin::cli

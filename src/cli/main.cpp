@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   auto accessibility = statlin::cli::add_accessibility_command(app);
   auto continuation = statlin::cli::add_continue_command(app);
   auto compare = statlin::cli::add_compare_command(app);
+  auto pmp = statlin::cli::add_pmp_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -33,6 +34,7 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("accessibility")) return accessibility();
     if (app.got_subcommand("continue")) return continuation();
     if (app.got_subcommand("compare")) return compare();
+    if (app.got_subcommand("pmp")) return pmp();
   } catch (const statlin::InputError& e) {
     std::cerr << "statlin: " << e.what() << "\n";
     return 2;

@@ -1,0 +1,114 @@
+// `statlin pmp`: Pontryagin's conditions checked on a stored solution with its
+// costate — for a direct solution, whether its multiplier estimates and
+// controls are near an extremal (and so whether the indirect method can start
+// from it), node by node.
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "cli/commands.hpp"
+#include "core/errors.hpp"
+#include "direct/solution_output.hpp"
+#include "io/atomic_file.hpp"
+#include "registry.hpp"
+#include "shooting/maximum_condition.hpp"
+
+namespace statlin::cli {
+
+namespace {
+
+std::string pmp_csv(const PontryaginCheck& r) {
+  std::ostringstream out;
+  out.precision(12);
+  out << "t,H,H_scale,dH_du,lc_max_eigenvalue,ascent_gain,ascent_step,ascent_failed,sampled_gap\n";
+  for (const PontryaginNode& n : r.nodes)
+    out << n.t << ',' << n.H << ',' << n.H_scale << ',' << n.dH_du << ',' << n.lc_max_eigenvalue
+        << ',' << n.ascent_gain << ',' << n.ascent_step << ',' << (n.ascent_error.empty() ? 0 : 1)
+        << ',' << n.sampled_gap << '\n';
+  return out.str();
+}
+
+// NaN is not JSON: null.
+nlohmann::json number(double x) {
+  return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json();
+}
+
+}  // namespace
+
+Action add_pmp_command(CLI::App& app) {
+  struct Args {
+    std::string solution, out;
+    int samples = 1000;
+    unsigned seed = 1;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand(
+      "pmp", "check Pontryagin's conditions on a stored solution and its costate, node by node");
+  cmd->add_option("solution", a->solution, "solution.json (with `costate`)")->required();
+  cmd->add_option("--samples", a->samples, "admissible controls sampled per node");
+  cmd->add_option("--seed", a->seed, "seed of the sampled controls");
+  cmd->add_option("--out", a->out, "output directory")->required();
+  return [a] {
+    if (a->samples < 0) throw InputError("--samples must not be negative");
+    const StoredSolution stored = read_solution(a->solution);
+    if (stored.relaxed)
+      throw InputError(a->solution + ": a relaxed solution; check the original problem's instead");
+    const ProblemInstance problem = load_problem_from_toml(stored.config_toml, a->solution);
+    const Ocp& ocp = *problem.ocp;
+    const int M = static_cast<int>(stored.guess.s.size());
+    if (stored.costate.cols() != M || stored.costate.rows() != ocp.nz())
+      throw InputError(a->solution + ": no `costate` on the solution's nodes");
+    if (stored.guess.z.rows() != ocp.nz() || stored.guess.u.rows() != ocp.nu())
+      throw InputError(a->solution + ": state or control dimension differs from its problem");
+    Extremal e;
+    e.tf = stored.tf;
+    e.s = stored.guess.s;
+    e.z = stored.guess.z;
+    e.costate = stored.costate;
+    e.u = ocp.import_controls(stored.guess.z, stored.guess.u);
+    const Hamiltonian h(problem.ocp);
+    const PontryaginCheck r = check_pontryagin(h, e, a->samples, a->seed);
+
+    nlohmann::json j;
+    j["solution"] = a->solution;
+    j["problem"] = stored.problem;
+    j["nodes"] = M;
+    j["H_min"] = r.H_min;
+    j["H_max"] = r.H_max;
+    j["H_scale"] = r.H_scale;
+    j["H_spread"] = r.H_spread;
+    j["lc_violations"] = r.lc_violations;
+    j["ascent_failures"] = r.ascent_failures;
+    j["worst_ascent_gain"] = r.worst_ascent_gain;
+    j["worst_ascent_gain_t"] = r.worst_ascent_gain_t;
+    j["worst_sampled_gap"] = number(r.worst_sampled_gap > -1e300 ? r.worst_sampled_gap : NAN);
+    j["worst_sampled_gap_t"] = r.worst_sampled_gap_t;
+    j["samples_per_node"] = r.samples_per_node;
+    j["seed"] = a->seed;
+    double worst_dH_du = 0.0;
+    nlohmann::json failures = nlohmann::json::array();
+    for (const PontryaginNode& n : r.nodes) {
+      if (std::isfinite(n.dH_du)) worst_dH_du = std::max(worst_dH_du, n.dH_du);
+      if (!n.ascent_error.empty()) failures.push_back({{"t", n.t}, {"error", n.ascent_error}});
+    }
+    j["worst_dH_du"] = ocp.nc() == 0 && h.maximisation().kind == ControlMaximisation::Kind::smooth
+                           ? nlohmann::json(worst_dH_du)
+                           : nlohmann::json();
+    j["ascent_errors"] = failures;
+    ensure_directory(a->out);
+    write_file_atomically((std::filesystem::path(a->out) / "pmp.csv").string(), pmp_csv(r));
+    write_file_atomically((std::filesystem::path(a->out) / "pmp.json").string(), j.dump(2) + "\n");
+    std::printf("H in [%.6g, %.6g] (spread %.3g of the terms' size %.6g); ", r.H_min, r.H_max,
+                r.H_spread, r.H_scale);
+    std::printf(
+        "Legendre-Clebsch violated at %d of %d nodes; maximisation from the node's control "
+        "failed at %d, gained up to %.3g (t = %.4g s); worst sampled gap %.3g (t = %.4g s)\n",
+        r.lc_violations, M, r.ascent_failures, r.worst_ascent_gain, r.worst_ascent_gain_t,
+        r.worst_sampled_gap, r.worst_sampled_gap_t);
+    return 0;
+  };
+}
+
+}  // namespace statlin::cli
