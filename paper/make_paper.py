@@ -241,6 +241,12 @@ def problem_pipeline(key, problem, out, s, log):
                     row[label + "_max_rel_err_mean"] = m["max_rel_err_mean"]
                     row[label + "_max_rel_err_cov"] = m["max_rel_err_cov"]
         rows.append(row)
+    # Pontryagin's conditions on the direct solution and its multiplier
+    # estimates: how near an extremal the indirect method starts (report.md).
+    if direct and direct["converged"]:
+        code, wall = run(["pmp", os.path.join(d, "direct", "solution.json"), "--out",
+                          os.path.join(d, "direct-pmp")], log)
+        times.append((key, "direct", "pmp", wall))
     # The paper's figures from the direct solution (the paper's method).
     if direct and direct["converged"] and key in FIGURE:
         fig = os.path.join(out, FIGURE[key])
@@ -521,6 +527,41 @@ def local_minima_section(out, s):
             "|---|---|---|---|---|---|---|---|---|"] + rows + [""]
 
 
+def pontryagin_section(out):
+    """Pontryagin's conditions on each direct solution (`statlin pmp`)."""
+    lines = ["## Pontryagin's conditions on the direct solutions", "",
+             "`statlin pmp` on each direct solution with its multiplier estimates: H = "
+             "lambda.F - l (0 on an extremal with free tf; its spread is relative to the size "
+             "sum |lambda_i F_i| of the terms it balances), the nodes where H_uu is not negative "
+             "definite on the free controls (Legendre-Clebsch; not evaluated with path "
+             "constraints, whose multipliers the file does not carry), the nodes where the "
+             "problem's maximisation from the node's control fails and what it gains elsewhere, "
+             "and the nodes where one of 1000 sampled admissible controls beats that "
+             "maximisation (the node's control on a local, not the global, maximum of H).", "",
+             "| problem | nodes | H min | H max | spread | Legendre-Clebsch fails | ascent fails | "
+             "largest ascent gain (t) | nodes beaten by a sample | largest sampled gap (t) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    found = False
+    for key, _, label, _, _ in PROBLEMS:
+        d = os.path.join(out, "runs", key, "direct-pmp")
+        if not os.path.exists(os.path.join(d, "pmp.json")):
+            continue
+        found = True
+        j = load(os.path.join(d, "pmp.json"))
+        with open(os.path.join(d, "pmp.csv")) as f:
+            rows = list(csv.DictReader(f))
+        # A failed ascent (NaN) gained nothing.
+        gain = lambda r: float(r["ascent_gain"]) if r["ascent_gain"] != "nan" else 0.0
+        beaten = sum(1 for r in rows if float(r["sampled_gap"]) >
+                     max(gain(r), 0.0) + 1e-9 * float(r["H_scale"]))
+        lines.append("| %s | %d | %s | %s | %s | %d | %d | %s (%s s) | %d | %s (%s s) |" % (
+            label, j["nodes"], fmt(j["H_min"]), fmt(j["H_max"]), fmt(j["H_spread"], 3),
+            j["lc_violations"], j["ascent_failures"], fmt(j["worst_ascent_gain"], 3),
+            fmt(j["worst_ascent_gain_t"], 3),
+            beaten, fmt(j["worst_sampled_gap"], 3), fmt(j["worst_sampled_gap_t"], 3)))
+    return lines + [""] if found else []
+
+
 def write_report(out, s, reduced, table, paths, access, alternatives, wall, times):
     def correlations(name):
         steps = [x for x in paths.get(name, {}).get("steps", []) if "mc_max_rel_err_mean" in x]
@@ -610,7 +651,7 @@ def write_report(out, s, reduced, table, paths, access, alternatives, wall, time
              "- **Weights** of Problems 7 and 8: Q_scale 1e-3 and gain_penalty 1e8 (printed: 1 "
              "and 1, with which the gains grow without bound).", "",
              "Measured on %d nodes:" % s["alt_nodes"], "", alternatives, ""] + \
-        local_minima_section(out, s) + ["## Continuation paths", ""]
+        local_minima_section(out, s) + pontryagin_section(out) + ["## Continuation paths", ""]
     for name, p in paths.items():
         steps = p.get("steps", [])
         lines.append("- `%s` on %s: %s, %d steps accepted, %d rejected%s." % (
