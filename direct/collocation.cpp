@@ -3,13 +3,12 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <exception>
 #include <limits>
 #include <map>
 #include <random>
-#include <thread>
 
 #include "core/errors.hpp"
+#include "core/parallel_for.hpp"
 #include "integrators/cvodes_integrator.hpp"
 #include "moments/packing.hpp"
 
@@ -19,31 +18,10 @@ namespace {
 
 constexpr double inf = std::numeric_limits<double>::infinity();
 
-// f(e) for e in [0, n) on `threads` threads, in contiguous chunks. Each f(e)
-// writes only its own evaluation's scratch, and the callers assemble the
-// results in evaluation order afterwards, so the numbers are the same bits for
-// any thread count. An exception is rethrown from the lowest chunk that threw.
+// The collocation points' evaluations on `threads` threads (core/parallel_for.hpp).
 template <class F>
 void for_each_evaluation(int n, int threads, const F& f) {
-  if (threads <= 1 || n < 2 * threads) {
-    for (int e = 0; e < n; ++e) f(e);
-    return;
-  }
-  const int chunk = (n + threads - 1) / threads;
-  std::vector<std::exception_ptr> errors(threads);
-  auto run = [&](int t) {
-    try {
-      for (int e = t * chunk; e < std::min(n, (t + 1) * chunk); ++e) f(e);
-    } catch (...) {
-      errors[t] = std::current_exception();
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(run, t);
-  run(0);
-  for (auto& th : pool) th.join();
-  for (const auto& error : errors)
-    if (error) std::rethrow_exception(error);
+  parallel_for(n, threads, [&](int e, int) { f(e); });
 }
 
 // A block of nz defect rows:  sum_lin c z_p  -  tf sum_F beta F(z_e, u_e)  = 0,

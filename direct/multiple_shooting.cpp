@@ -8,6 +8,7 @@
 #include <nlopt.hpp>
 
 #include "core/errors.hpp"
+#include "core/parallel_for.hpp"
 
 namespace statlin {
 
@@ -121,7 +122,10 @@ MultipleShootingNlp::MultipleShootingNlp(std::shared_ptr<const Ocp> ocp,
   x0_.segment(0, nz_) = o.initial_state();
   if (free_tf_) x0_(n_ - 1) = std::clamp(guess.tf, o.data().tf.min, o.data().tf.max);
   typ_ = state_magnitudes(o, Z);
-  integrator_ = std::make_unique<CvodesIntegrator>(ocp_, tight_integration(opt_.rtol, typ_));
+  if (opt_.threads < 1) throw InputError("multiple shooting: threads must be at least 1");
+  for (int t = 0; t < opt_.threads; ++t)
+    integrators_.push_back(
+        std::make_unique<CvodesIntegrator>(ocp_, tight_integration(opt_.rtol, typ_)));
   jacobian_entries(nullptr, [&](int r, int c, double) {
     jac_rows_.push_back(r);
     jac_cols_.push_back(c);
@@ -271,15 +275,15 @@ bool MultipleShootingNlp::integrate_intervals(const double* x, IntervalFlows& f)
   f.S_mid.resize(K_);
   f.S_end.resize(K_);
   try {
-    for (int k = 0; k < K_; ++k) {
+    parallel_for(K_, opt_.threads, [&](int k, int thread) {
       const Eigen::VectorXd zk = xv.segment(z_index(k), nz_);
       const ControlLaw law = ControlLaw::constant(xv.segment(u_index(k), nu_));
-      const Trajectory t = integrator_->integrate(zk, Tk, law, output, request);
+      const Trajectory t = integrators_[thread]->integrate(zk, Tk, law, output, request);
       f.z_mid[k] = t.z.col(0);
       f.z_end[k] = t.z.col(1);
       f.S_mid[k] = t.sensitivity[0];
       f.S_end[k] = t.sensitivity[1];
-    }
+    });
   } catch (const std::exception&) {
     return false;
   }

@@ -45,6 +45,10 @@ struct MultipleShootingOptions {
   double rtol = 1e-10;
   // Scale each control by its magnitude in the starting point (IPOPT user scaling).
   bool scale_controls = true;
+  // Threads integrating the intervals (each with its own CVODES integrator);
+  // every interval is integrated alone from its own start, so the numbers are
+  // the same bits for any count.
+  int threads = 1;
 };
 
 // Costates come from the continuity multipliers, in the convention of
@@ -123,8 +127,8 @@ class MultipleShootingNlp final : public NlpProblem {
   double tf_fixed_ = 1.0, ds_ = 1.0;
   Eigen::VectorXd x0_, typ_;
   std::vector<int> jac_rows_, jac_cols_, hess_rows_, hess_cols_;
-  std::map<std::pair<int, int>, int> hess_slot_;  // (row >= col) -> entry
-  std::unique_ptr<CvodesIntegrator> integrator_;
+  std::map<std::pair<int, int>, int> hess_slot_;                // (row >= col) -> entry
+  std::vector<std::unique_ptr<CvodesIntegrator>> integrators_;  // one per thread
   // The integration at `cached_x_`.
   Eigen::VectorXd cached_x_;
   bool cache_valid_ = false, cache_failed_ = false;

@@ -255,6 +255,29 @@ TEST(MultipleShooting, DifferenceHessianSolvesTheDoubleIntegrator) {
   EXPECT_LT(newton.summary.iterations, lbfgs.summary.iterations);
 }
 
+// The intervals on several threads (each with its own integrator): the same
+// iterates bit for bit, here through the difference Hessian's perturbed
+// integrations too, on the open-loop descent (a few iterations suffice: any
+// difference in any evaluation would show in x).
+TEST(MultipleShooting, ThreadsGiveTheSameBits) {
+  const auto p = load_problem("powered_descent_open_loop_as_printed", {});
+  auto solve = [&](int threads) {
+    MultipleShootingOptions o;
+    o.intervals = 9;
+    o.difference_hessian = true;
+    o.ipopt.max_iter = 5;
+    o.threads = threads;
+    return solve_multiple_shooting(p.ocp, o);
+  };
+  const DirectSolution one = solve(1), three = solve(3);
+  EXPECT_EQ(one.summary.iterations, 5);
+  EXPECT_EQ(one.summary.iterations, three.summary.iterations);
+  EXPECT_EQ(one.tf, three.tf);
+  EXPECT_TRUE(one.z == three.z);
+  EXPECT_TRUE(one.u == three.u);
+  EXPECT_EQ(one.cost.total, three.cost.total);
+}
+
 // `solve --fd-hessian`: multiple shooting only, and not with --lbfgs (exit 2,
 // naming the flag); with multiple shooting it converges and says which Hessian.
 TEST(MultipleShooting, CliDifferenceHessianFlag) {

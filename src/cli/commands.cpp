@@ -195,7 +195,8 @@ Action add_solve_command(CLI::App& app) {
   cmd->add_option("--max-iter", a->max_iter, "NLP iteration limit");
   cmd->add_option("--max-wall", a->max_wall, "NLP time limit in seconds");
   cmd->add_option("--threads", a->threads,
-                  "collocation: threads evaluating the NLP (the same numbers for any count)");
+                  "collocation: threads evaluating the NLP; multiple shooting: threads "
+                  "integrating the intervals (the same numbers for any count)");
   cmd->add_option("--tol", a->tol, "NLP tolerance");
   cmd->add_flag("--lbfgs", a->lbfgs,
                 "L-BFGS Hessian approximation instead of the exact AD Hessian");
@@ -305,6 +306,7 @@ Action add_solve_command(CLI::App& app) {
       ms.intervals = options.nodes - 1;
       ms.ipopt = options.ipopt;
       ms.difference_hessian = a->fd_hessian;
+      ms.threads = a->threads;
       sol = solve_multiple_shooting(problem.ocp, ms, start);
     } else {
       sol = solve_single_shooting_nlopt(problem.ocp, options.nodes - 1, 1e-10, a->max_iter, start);
