@@ -5,6 +5,7 @@
 #include <benchmark/benchmark.h>
 
 #include "direct/collocation.hpp"
+#include "direct/multiple_shooting.hpp"
 #include "registry.hpp"
 
 namespace {
@@ -68,11 +69,51 @@ BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40, "powered_descent_chance", 
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
+BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40_2_threads, "powered_descent_chance", 2)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
 BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40, "powered_descent_saturated", 1)
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
 BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40_2_threads, "powered_descent_saturated", 2)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+
+// Multiple shooting with the difference Hessian on Problem 7, 40 intervals
+// from the 40-node held collocation (as make paper runs it), on 1 and 2
+// threads integrating the intervals (the same iterates: test
+// MultipleShooting.ThreadsGiveTheSameBits).
+void solve_shooting(benchmark::State& state, const char* problem, int threads) {
+  const auto p = statlin::load_problem(problem, {});
+  statlin::DirectOptions coarse;
+  coarse.nodes = 41;
+  coarse.scheme = statlin::Scheme::trapezoidal_hold;
+  const auto start = statlin::solve_collocation(p.ocp, coarse);
+  const statlin::InitialGuess guess = statlin::initial_guess_from(start);
+  statlin::MultipleShootingOptions options;
+  options.intervals = 40;
+  options.difference_hessian = true;
+  options.ipopt.max_iter = 100;
+  options.threads = threads;
+  statlin::NlpSummary last;
+  for (auto _ : state) {
+    const auto sol = statlin::solve_multiple_shooting(p.ocp, options, &guess);
+    benchmark::DoNotOptimize(sol.tf);
+    last = sol.summary;
+  }
+  state.counters["converged"] = last.converged && start.summary.converged ? 1 : 0;
+  state.counters["iterations"] = last.iterations;
+  state.counters["eval_s"] = last.function_eval_s;
+  state.counters["ipopt_s"] = last.wall_s - last.function_eval_s;
+}
+BENCHMARK_CAPTURE(solve_shooting, saturated_fd_hessian_40, "powered_descent_saturated", 1)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(solve_shooting, saturated_fd_hessian_40_2_threads, "powered_descent_saturated", 2)
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
