@@ -1,5 +1,6 @@
 #include "powered_descent_feedback.hpp"
 
+#include <cmath>
 #include <limits>
 
 #include "core/errors.hpp"
@@ -49,6 +50,14 @@ PoweredDescentFeedback<saturation>::PoweredDescentFeedback(const Config& config)
   const double gain_max = config.number("gain_max");
   if (!(gain_max >= 0.0)) throw InputError("config key 'gain_max' must be non-negative (or inf)");
   for (int i = 2; i < nu; ++i) data_.u_lower(i) = -gain_max, data_.u_upper(i) = gain_max;
+  // H~ can have several local maxima in the thrust angle (two on parts of
+  // Problem 7's horizon, README): the indirect method's maximisation also
+  // ascends from the warm start's angle turned by a quarter and a half turn.
+  for (const double turn : {M_PI / 2, -M_PI / 2, M_PI}) {
+    Eigen::VectorXd offset = Eigen::VectorXd::Zero(nu);
+    offset(1) = turn;
+    data_.control_maximisation.restart_offsets.push_back(offset);
+  }
   data_.u_guess = Eigen::VectorXd::Zero(nu);
   data_.u_guess(0) = 0.5 * (p_.umin + p_.umax);
   data_.u_guess(1) = M_PI / 2;  // thrust pointing up

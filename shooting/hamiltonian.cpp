@@ -303,8 +303,57 @@ bool Hamiltonian::chord_steps(const double* z, const double* lambda, Eigen::Vect
 // step, i.e. where the Cholesky factorisation of -H~_uu on the free controls
 // exists: a strict local maximum (Legendre-Clebsch). A saddle or an unbounded
 // H~ never passes.
+// The ascent from the warm start, then from the warm start plus each restart
+// offset; the highest maximum wins, the warm start's unless another is higher
+// by more than rounding (so that equal maxima reached twice do not flip). The
+// winner's chord factorisation is kept for the next call. Where the winner
+// changes along a flow, u* jumps: the flow's right-hand side is discontinuous
+// there (CVODES steps through it; the sensitivities miss the jump's term, so
+// the shooting Jacobian is inexact at such a switch).
 void Hamiltonian::maximise_smooth(const double* z, const double* lambda, double* u,
                                   HamiltonianData& d) const {
+  const std::vector<Eigen::VectorXd>& offsets = max_.restart_offsets;
+  if (offsets.empty()) return ascend_smooth(z, lambda, u, d);
+  const Eigen::VectorXd start = Eigen::Map<const Eigen::VectorXd>(u, nu_);
+  Eigen::VectorXd v, best;
+  double best_H = -std::numeric_limits<double>::infinity();
+  Eigen::LLT<Eigen::MatrixXd> best_llt;
+  std::vector<char> best_active;
+  int best_newton = 0, best_chord = 0;
+  std::string warm_error;
+  for (std::size_t j = 0; j <= offsets.size(); ++j) {
+    v = start;
+    if (j > 0) {
+      v += offsets[j - 1];
+      d.chord_valid = false;  // the chords belong to the warm start's maximum
+    }
+    try {
+      ascend_smooth(z, lambda, v.data(), d);
+    } catch (const ControlMaximisationError& e) {
+      if (j == 0) warm_error = e.what();
+      continue;
+    }
+    const double H = value(z, lambda, v.data(), d);
+    if (best.size() == 0 || H > best_H + 1e-9 * std::max(1.0, std::abs(best_H))) {
+      best = v;
+      best_H = H;
+      best_llt = d.chord_llt;
+      best_active = d.chord_active;
+      best_newton = d.newton_iterations;
+      best_chord = d.chord_iterations;
+    }
+  }
+  if (best.size() == 0) throw ControlMaximisationError(warm_error);
+  d.chord_llt = best_llt;
+  d.chord_active = best_active;
+  d.chord_valid = true;
+  d.newton_iterations = best_newton;
+  d.chord_iterations = best_chord;
+  Eigen::Map<Eigen::VectorXd>(u, nu_) = best;
+}
+
+void Hamiltonian::ascend_smooth(const double* z, const double* lambda, double* u,
+                                HamiltonianData& d) const {
   constexpr int max_iterations = 50;
   Eigen::VectorXd& v = d.u_trial;
   v = Eigen::Map<const Eigen::VectorXd>(u, nu_);

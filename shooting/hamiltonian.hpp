@@ -94,7 +94,9 @@ class Hamiltonian {
   void hessian(const double* z, const double* lambda, const double* u, HamiltonianData& d) const;
 
   // u <- argmax_u H~(z, lambda, u) over the box of u. `u` is the warm start
-  // (smooth) and is unchanged on failure. Throws ControlMaximisationError.
+  // (smooth; with the problem's restart offsets, the highest of the maxima
+  // reached from it and from it plus each offset) and is unchanged on
+  // failure. Throws ControlMaximisationError.
   void maximise(const double* z, const double* lambda, double* u, HamiltonianData& d) const;
 
   // The flow Y' = (F, -dH~/dz) at the given control (normally u*(Y)).
@@ -122,6 +124,8 @@ class Hamiltonian {
   void reduced_hessian(HamiltonianData& d) const;
   void project(Eigen::VectorXd& v) const;
   void maximise_smooth(const double* z, const double* lambda, double* u, HamiltonianData& d) const;
+  // The Newton ascent from u alone (maximise_smooth adds the restarts).
+  void ascend_smooth(const double* z, const double* lambda, double* u, HamiltonianData& d) const;
   void maximise_norm_bounded(const double* z, const double* lambda, double* u,
                              HamiltonianData& d) const;
   // lambda . F - l without barrier, with F into d.Fvalue.

@@ -6,11 +6,13 @@
 // Newton with Legendre-Clebsch for smooth controls).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 #include <sstream>
 
 #include "core/derivative_check.hpp"
 #include "numerics_support.hpp"
+#include "ocp/ocp_model.hpp"
 #include "registry.hpp"
 #include "shooting/hamiltonian.hpp"
 #include "shooting/shooting_function.hpp"
@@ -427,6 +429,83 @@ TEST(IndirectControlMaximisation, SmoothMaximisationRefusesWhereThereIsNoMaximum
     }
   }
   EXPECT_TRUE(found);
+}
+
+// x' = cos u, l = w (u - 1)^2: H(u) = lambda cos u - w (u - 1)^2 has a local
+// maximum near every multiple of 2 pi; for lambda = 1, w = 0.05 the global one
+// is near u = 0.05 (H ~ 0.95) and the one near 2 pi is lower (H ~ -0.41).
+struct TwoMaxima {
+  static constexpr int nx = 1;
+  static constexpr int nu = 1;
+  static constexpr int nw_max = 1;
+  static constexpr int nc = 0;
+  static constexpr bool stochastic = false;
+  explicit TwoMaxima(std::vector<Eigen::VectorXd> offsets) {
+    data_.name = "two_maxima";
+    data_.state_names = {"x"};
+    data_.control_names = {"u"};
+    data_.m0 = Eigen::VectorXd::Zero(1);
+    data_.P0 = data_.Q = data_.Qf = Eigen::MatrixXd::Zero(1, 1);
+    data_.u_lower = Eigen::VectorXd::Constant(1, -1e300);
+    data_.u_upper = Eigen::VectorXd::Constant(1, 1e300);
+    data_.u_guess = Eigen::VectorXd::Zero(1);
+    data_.control_maximisation.restart_offsets = std::move(offsets);
+  }
+  const ProblemData& data() const { return data_; }
+  template <class T>
+  void f(const T*, const T* u, T* dx) const {
+    using std::cos;
+    dx[0] = cos(u[0]);
+  }
+  template <class T>
+  void G(const T*, const T*, T* g) const {
+    g[0] = T(0.0);
+  }
+  template <class T>
+  T running_cost(const T*, const T* u) const {
+    return 0.05 * (u[0] - 1.0) * (u[0] - 1.0);
+  }
+  template <class T>
+  T regularization(const T*) const {
+    return T(0.0);
+  }
+  template <class T>
+  T terminal_cost(const T*) const {
+    return T(0.0);
+  }
+  template <class T>
+  void path_constraints(const T*, const T*, const T*, T*) const {}
+  void sde_drift(const double* x, const double* u, double* dx) const { f(x, u, dx); }
+  double control_norm(const double*, const double* u) const { return std::abs(u[0]); }
+  ProblemData data_;
+};
+
+// The restarts find the global maximum where the ascent from the warm start
+// stops at a local one; the winner's chord factorisation serves the next call.
+TEST(IndirectControlMaximisation, RestartOffsetsReachTheGlobalMaximum) {
+  const double z = 0.0, lambda = 1.0;
+  const Hamiltonian single(make_ocp(TwoMaxima({})));
+  const Hamiltonian multi(make_ocp(TwoMaxima(
+      {Eigen::VectorXd::Constant(1, 2 * M_PI), Eigen::VectorXd::Constant(1, -2 * M_PI)})));
+  HamiltonianData ds(single.ocp()), dm(multi.ocp());
+  double u_single = 6.0, u_multi = 6.0;
+  single.maximise(&z, &lambda, &u_single, ds);
+  multi.maximise(&z, &lambda, &u_multi, dm);
+  // Stationary points of cos u - 0.05 (u - 1)^2: sin u = -0.1 (u - 1).
+  EXPECT_NEAR(std::sin(u_single), -0.1 * (u_single - 1.0), 1e-12);
+  EXPECT_NEAR(std::sin(u_multi), -0.1 * (u_multi - 1.0), 1e-12);
+  EXPECT_GT(u_single, 5.5);
+  EXPECT_LT(std::abs(u_multi), 0.5);
+  const double H_single = single.value(&z, &lambda, &u_single, ds);
+  const double H_multi = multi.value(&z, &lambda, &u_multi, dm);
+  EXPECT_GT(H_multi, H_single + 1.0);
+  // No control on a fine grid does better than the restarts' maximum.
+  for (double v = -10.0; v <= 10.0; v += 1e-3)
+    EXPECT_LE(multi.value(&z, &lambda, &v, dm), H_multi + 1e-12) << v;
+  // Called again at its own result, the chords of the winner confirm it.
+  double again = u_multi;
+  multi.maximise(&z, &lambda, &again, dm);
+  EXPECT_NEAR(again, u_multi, 1e-12);
 }
 
 TEST(IndirectControlMaximisation, NormBoundedRefusesTheBangBangLimit) {

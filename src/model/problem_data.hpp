@@ -50,6 +50,12 @@ struct ControlMaximisation {
   double norm_max = std::numeric_limits<double>::infinity();
   double eps_b = 0.0;    // norm_bounded: + eps_b (log(|u| - norm_min) + log(norm_max - |u|))
   double barrier = 0.0;  // smooth: + barrier sum_k log c_k(z, u) on the path constraints (0: none)
+  // Smooth: the Newton ascent also starts from the warm start plus each of
+  // these offsets, and the highest maximum found is taken. For an H~ with
+  // several local maxima (the thrust angle of Problems 7 and 8) the ascent
+  // from the warm start alone follows one maximum until it vanishes, while the
+  // maximum condition asks for the global one.
+  std::vector<Eigen::VectorXd> restart_offsets;
 };
 
 struct ProblemData {
