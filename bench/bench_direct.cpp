@@ -10,6 +10,32 @@
 
 namespace {
 
+// The counters of every solve: converged (and its start too), iterations, and
+// the split of the wall time between our evaluations and IPOPT.
+void record(benchmark::State& state, const statlin::NlpSummary& last, bool start_converged = true) {
+  state.counters["converged"] = last.converged && start_converged ? 1 : 0;
+  state.counters["iterations"] = last.iterations;
+  state.counters["eval_s"] = last.function_eval_s;
+  state.counters["ipopt_s"] = last.wall_s - last.function_eval_s;
+}
+
+// A held collocation of `problem` on `nodes` nodes: the start of the refined
+// and shooting solves (set-up, not timed).
+struct CoarseStart {
+  statlin::ProblemInstance problem;
+  statlin::DirectSolution solution;
+  statlin::InitialGuess guess;
+};
+CoarseStart coarse_start(const char* problem, int nodes) {
+  CoarseStart c{statlin::load_problem(problem, {}), {}, {}};
+  statlin::DirectOptions coarse;
+  coarse.nodes = nodes;
+  coarse.scheme = statlin::Scheme::trapezoidal_hold;
+  c.solution = statlin::solve_collocation(c.problem.ocp, coarse);
+  c.guess = statlin::initial_guess_from(c.solution);
+  return c;
+}
+
 void solve_direct(benchmark::State& state, const char* problem, statlin::Scheme scheme) {
   const auto p = statlin::load_problem(problem, {});
   statlin::DirectOptions options;
@@ -21,10 +47,7 @@ void solve_direct(benchmark::State& state, const char* problem, statlin::Scheme 
     benchmark::DoNotOptimize(sol.tf);
     last = sol.summary;
   }
-  state.counters["converged"] = last.converged ? 1 : 0;
-  state.counters["iterations"] = last.iterations;
-  state.counters["eval_s"] = last.function_eval_s;
-  state.counters["ipopt_s"] = last.wall_s - last.function_eval_s;
+  record(state, last);
 }
 
 // Problems 7 and 8 by the held trapezoid (their configs' scheme), on the
@@ -32,27 +55,20 @@ void solve_direct(benchmark::State& state, const char* problem, statlin::Scheme 
 // as make paper does): the timed solve is the 150-node one; the 40-node
 // solve is set-up, reported as coarse_s. Once more on 2 threads (DirectOptions::threads).
 void solve_refined(benchmark::State& state, const char* problem, int threads) {
-  const auto p = statlin::load_problem(problem, {});
-  statlin::DirectOptions coarse;
-  coarse.nodes = 40;
-  coarse.scheme = statlin::Scheme::trapezoidal_hold;
-  const auto start = statlin::solve_collocation(p.ocp, coarse);
-  const statlin::InitialGuess guess = statlin::initial_guess_from(start);
-  statlin::DirectOptions options = coarse;
+  const CoarseStart c = coarse_start(problem, 40);
+  statlin::DirectOptions options;
   options.nodes = 150;
+  options.scheme = statlin::Scheme::trapezoidal_hold;
   options.threads = threads;  // the same bits for any count
   statlin::NlpSummary last;
   for (auto _ : state) {
-    const auto sol = statlin::solve_collocation(p.ocp, options, &guess);
+    const auto sol = statlin::solve_collocation(c.problem.ocp, options, &c.guess);
     benchmark::DoNotOptimize(sol.tf);
     last = sol.summary;
   }
-  state.counters["converged"] = last.converged && start.summary.converged ? 1 : 0;
-  state.counters["iterations"] = last.iterations;
-  state.counters["eval_s"] = last.function_eval_s;
-  state.counters["ipopt_s"] = last.wall_s - last.function_eval_s;
-  state.counters["coarse_s"] = start.summary.wall_s;
-  state.counters["coarse_iterations"] = start.summary.iterations;
+  record(state, last, c.solution.summary.converged);
+  state.counters["coarse_s"] = c.solution.summary.wall_s;
+  state.counters["coarse_iterations"] = c.solution.summary.iterations;
 }
 
 BENCHMARK_CAPTURE(solve_direct, open_loop_trapezoidal, "powered_descent_open_loop",
@@ -87,12 +103,7 @@ BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40_2_threads, "powered_desc
 // threads integrating the intervals (the same iterates: test
 // MultipleShooting.ThreadsGiveTheSameBits).
 void solve_shooting(benchmark::State& state, const char* problem, int threads) {
-  const auto p = statlin::load_problem(problem, {});
-  statlin::DirectOptions coarse;
-  coarse.nodes = 41;
-  coarse.scheme = statlin::Scheme::trapezoidal_hold;
-  const auto start = statlin::solve_collocation(p.ocp, coarse);
-  const statlin::InitialGuess guess = statlin::initial_guess_from(start);
+  const CoarseStart c = coarse_start(problem, 41);
   statlin::MultipleShootingOptions options;
   options.intervals = 40;
   options.difference_hessian = true;
@@ -100,14 +111,11 @@ void solve_shooting(benchmark::State& state, const char* problem, int threads) {
   options.threads = threads;
   statlin::NlpSummary last;
   for (auto _ : state) {
-    const auto sol = statlin::solve_multiple_shooting(p.ocp, options, &guess);
+    const auto sol = statlin::solve_multiple_shooting(c.problem.ocp, options, &c.guess);
     benchmark::DoNotOptimize(sol.tf);
     last = sol.summary;
   }
-  state.counters["converged"] = last.converged && start.summary.converged ? 1 : 0;
-  state.counters["iterations"] = last.iterations;
-  state.counters["eval_s"] = last.function_eval_s;
-  state.counters["ipopt_s"] = last.wall_s - last.function_eval_s;
+  record(state, last, c.solution.summary.converged);
 }
 BENCHMARK_CAPTURE(solve_shooting, saturated_fd_hessian_40, "powered_descent_saturated", 1)
     ->Unit(benchmark::kSecond)
