@@ -18,12 +18,6 @@ namespace {
 
 constexpr double inf = std::numeric_limits<double>::infinity();
 
-// The collocation points' evaluations on `threads` threads (core/parallel_for.hpp).
-template <class F>
-void for_each_evaluation(int n, int threads, const F& f) {
-  parallel_for(n, threads, [&](int e, int) { f(e); });
-}
-
 // A block of nz defect rows:  sum_lin c z_p  -  tf sum_F beta F(z_e, u_e)  = 0,
 // where each right-hand side term is an evaluation e: the state of one point
 // with the control of one point. They are the same point except under the
@@ -196,7 +190,7 @@ class CollocationNlp final : public NlpProblem {
 
   void constraints(const double* x, double* g) override {
     const double T = tf(x);
-    for_each_evaluation(num_evaluations(), opt_.threads, [&](int e) {
+    parallel_for(num_evaluations(), opt_.threads, [&](int e, int) {
       if (eval_defects_[e].empty()) return;
       scratch_[e].F.resize(nz_);
       ocp_->rhs(ze(x, e), ue(x, e), scratch_[e].F.data());
@@ -231,7 +225,7 @@ class CollocationNlp final : public NlpProblem {
   void jacobian_values(const double* x, double* values) override {
     const double T = tf(x);
     std::fill(values, values + jac_rows_.size(), 0.0);
-    for_each_evaluation(num_evaluations(), opt_.threads, [&](int e) {
+    parallel_for(num_evaluations(), opt_.threads, [&](int e, int) {
       if (eval_defects_[e].empty()) return;
       auto& s = scratch_[e];
       s.F.resize(nz_);
@@ -300,7 +294,7 @@ class CollocationNlp final : public NlpProblem {
       constraint_slot[constrained_points_[q]] = static_cast<int>(q);
     // Each evaluation's second derivatives into its scratch (in parallel), then
     // added into the Hessian in evaluation order.
-    for_each_evaluation(num_evaluations(), opt_.threads, [&](int e) {
+    parallel_for(num_evaluations(), opt_.threads, [&](int e, int) {
       // The evaluation's Lagrangian tf (sigma w_e l + mu_tilde . F) + rho . c,
       // mu_tilde = -sum beta nu_d; the path constraints sit on the evaluations
       // of a point with its own control (e < points_).

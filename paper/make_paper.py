@@ -548,17 +548,12 @@ def pontryagin_section(out):
             continue
         found = True
         j = load(os.path.join(d, "pmp.json"))
-        with open(os.path.join(d, "pmp.csv")) as f:
-            rows = list(csv.DictReader(f))
-        # A failed ascent (NaN) gained nothing.
-        gain = lambda r: float(r["ascent_gain"]) if r["ascent_gain"] != "nan" else 0.0
-        beaten = sum(1 for r in rows if float(r["sampled_gap"]) >
-                     max(gain(r), 0.0) + 1e-9 * float(r["H_scale"]))
         lines.append("| %s | %d | %s | %s | %s | %d | %d | %s (%s s) | %d | %s (%s s) |" % (
             label, j["nodes"], fmt(j["H_min"]), fmt(j["H_max"]), fmt(j["H_spread"], 3),
             j["lc_violations"], j["ascent_failures"], fmt(j["worst_ascent_gain"], 3),
             fmt(j["worst_ascent_gain_t"], 3),
-            beaten, fmt(j["worst_sampled_gap"], 3), fmt(j["worst_sampled_gap_t"], 3)))
+            j["nodes_beaten_by_sample"], fmt(j["worst_sampled_gap"], 3),
+            fmt(j["worst_sampled_gap_t"], 3)))
     return lines + [""] if found else []
 
 

@@ -113,14 +113,17 @@ class Hamiltonian {
                                HamiltonianData& d) const;
   double barrier(const double* z, const double* u, HamiltonianData& d) const;
 
+  // d.active: the controls of v held at a box bound by the gradient d.Hu
+  // (pointing out of the box), which the maximisation leaves out.
+  void active_set(const Eigen::VectorXd& v, HamiltonianData& d) const;
+
  private:
   void check_fits_problem() const;
   double barrier_value(const double* z, const double* u, HamiltonianData& d) const;
   bool chord_steps(const double* z, const double* lambda, Eigen::VectorXd& v,
                    HamiltonianData& d) const;
-  // The active set at v for the gradient d.Hu, and -H~_uu from d.W reduced to
-  // the free controls (identity rows and columns for the active ones) in d.Huu.
-  void active_set(const Eigen::VectorXd& v, HamiltonianData& d) const;
+  // -H~_uu from d.W reduced to the free controls of d.active (identity rows
+  // and columns for the active ones) in d.Huu.
   void reduced_hessian(HamiltonianData& d) const;
   void project(Eigen::VectorXd& v) const;
   void maximise_smooth(const double* z, const double* lambda, double* u, HamiltonianData& d) const;

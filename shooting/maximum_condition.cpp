@@ -82,7 +82,6 @@ PontryaginCheck check_pontryagin(const Hamiltonian& h, const Extremal& e, int sa
   PontryaginCheck r;
   r.samples_per_node = samples_per_node;
   const Ocp& ocp = h.ocp();
-  const ProblemData& data = ocp.data();
   const int M = static_cast<int>(e.s.size()), nu = h.nu(), nc = ocp.nc();
   const bool smooth = h.maximisation().kind == ControlMaximisation::Kind::smooth;
   ControlSampler sampler(h, seed);
@@ -98,31 +97,28 @@ PontryaginCheck check_pontryagin(const Hamiltonian& h, const Extremal& e, int sa
     n.H = h.value_without_barrier(z, lambda, u.data(), d);
     n.H_scale =
         (Eigen::Map<const Eigen::VectorXd>(lambda, h.nz()).cwiseProduct(d.Fvalue)).cwiseAbs().sum();
-    if (smooth) {
-      // With path constraints the stationarity is that of H + rho . c, whose
-      // multipliers rho the file does not carry: only the sampled gap then.
+    // With path constraints the stationarity is that of H + rho . c, whose
+    // multipliers rho the file does not carry: only the sampled gap then.
+    if (smooth && nc == 0) {
       h.hessian(z, lambda, u.data(), d);
-      if (nc == 0) {
-        free.clear();
-        for (int i = 0; i < nu; ++i) {
-          const bool held = (u(i) <= data.u_lower(i) && d.Hu(i) < 0.0) ||
-                            (u(i) >= data.u_upper(i) && d.Hu(i) > 0.0);
-          if (!held) free.push_back(i);
-        }
-        double g2 = 0.0;
-        Eigen::MatrixXd Huu(free.size(), free.size());
-        for (std::size_t a = 0; a < free.size(); ++a) {
-          g2 += d.Hu(free[a]) * d.Hu(free[a]);
-          for (std::size_t b = 0; b < free.size(); ++b)
-            Huu(a, b) = d.W(h.nz() + free[a], h.nz() + free[b]);
-        }
-        n.dH_du = std::sqrt(g2);
-        if (!free.empty()) {
-          const Eigen::VectorXd ev =
-              Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Huu).eigenvalues();
-          n.lc_max_eigenvalue = ev.maxCoeff();
-          if (n.lc_max_eigenvalue > 1e-9 * ev.cwiseAbs().maxCoeff()) ++r.lc_violations;
-        }
+      h.active_set(u, d);
+      free.clear();
+      for (int i = 0; i < nu; ++i)
+        if (!d.active[i]) free.push_back(i);
+      double g2 = 0.0;
+      Eigen::MatrixXd Huu(free.size(), free.size());
+      for (std::size_t a = 0; a < free.size(); ++a) {
+        g2 += d.Hu(free[a]) * d.Hu(free[a]);
+        for (std::size_t b = 0; b < free.size(); ++b)
+          Huu(a, b) = d.W(h.nz() + free[a], h.nz() + free[b]);
+      }
+      n.dH_du = std::sqrt(g2);
+      r.worst_dH_du = std::isnan(r.worst_dH_du) ? n.dH_du : std::max(r.worst_dH_du, n.dH_du);
+      if (!free.empty()) {
+        const Eigen::VectorXd ev =
+            Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Huu).eigenvalues();
+        n.lc_max_eigenvalue = ev.maxCoeff();
+        if (n.lc_max_eigenvalue > 1e-9 * ev.cwiseAbs().maxCoeff()) ++r.lc_violations;
       }
     }
     Eigen::VectorXd ustar = u;
@@ -147,6 +143,8 @@ PontryaginCheck check_pontryagin(const Hamiltonian& h, const Extremal& e, int sa
       const double hv = h.value_without_barrier(z, lambda, v.data(), d);
       if (std::isfinite(hv)) n.sampled_gap = std::max(n.sampled_gap, hv - n.H);
     }
+    const double gained = std::isnan(n.ascent_gain) ? 0.0 : std::max(n.ascent_gain, 0.0);
+    if (n.sampled_gap > gained + 1e-9 * n.H_scale) ++r.nodes_beaten_by_sample;
     if (n.sampled_gap > r.worst_sampled_gap) {
       r.worst_sampled_gap = n.sampled_gap;
       r.worst_sampled_gap_t = n.t;

@@ -55,9 +55,14 @@ struct PontryaginCheck {
   // Free final time and an autonomous problem: H = 0 on an extremal; in
   // general H is constant. Spread = (max H - min H) / max H_scale.
   double H_min = 0.0, H_max = 0.0, H_scale = 0.0, H_spread = 0.0;
-  int lc_violations = 0;    // nodes with lc_max_eigenvalue > 1e-9 |H_uu|
-  int ascent_failures = 0;  // nodes where the maximisation from u fails
+  double worst_dH_du = std::nan("");  // max dH_du (NaN where it is not evaluated)
+  int lc_violations = 0;              // nodes with lc_max_eigenvalue > 1e-9 |H_uu|
+  int ascent_failures = 0;            // nodes where the maximisation from u fails
   double worst_sampled_gap = -1e300, worst_sampled_gap_t = 0.0;
+  // Nodes where a sample beats what the ascent gained (a failed ascent gains
+  // 0) by more than 1e-9 H_scale: there neither the node's control nor the
+  // maximum the ascent reaches is the global maximiser.
+  int nodes_beaten_by_sample = 0;
   double worst_ascent_gain = 0.0, worst_ascent_gain_t = 0.0;
   int samples_per_node = 0;
 };

@@ -85,17 +85,13 @@ Action add_pmp_command(CLI::App& app) {
     j["worst_ascent_gain_t"] = r.worst_ascent_gain_t;
     j["worst_sampled_gap"] = number(r.worst_sampled_gap > -1e300 ? r.worst_sampled_gap : NAN);
     j["worst_sampled_gap_t"] = r.worst_sampled_gap_t;
+    j["nodes_beaten_by_sample"] = r.nodes_beaten_by_sample;
     j["samples_per_node"] = r.samples_per_node;
     j["seed"] = a->seed;
-    double worst_dH_du = 0.0;
+    j["worst_dH_du"] = number(r.worst_dH_du);
     nlohmann::json failures = nlohmann::json::array();
-    for (const PontryaginNode& n : r.nodes) {
-      if (std::isfinite(n.dH_du)) worst_dH_du = std::max(worst_dH_du, n.dH_du);
+    for (const PontryaginNode& n : r.nodes)
       if (!n.ascent_error.empty()) failures.push_back({{"t", n.t}, {"error", n.ascent_error}});
-    }
-    j["worst_dH_du"] = ocp.nc() == 0 && h.maximisation().kind == ControlMaximisation::Kind::smooth
-                           ? nlohmann::json(worst_dH_du)
-                           : nlohmann::json();
     j["ascent_errors"] = failures;
     ensure_directory(a->out);
     write_file_atomically((std::filesystem::path(a->out) / "pmp.csv").string(), pmp_csv(r));
