@@ -217,6 +217,14 @@ void Hamiltonian::maximise(const double* z, const double* lambda, double* u,
     maximise_smooth(z, lambda, u, d);
 }
 
+void Hamiltonian::maximise_local(const double* z, const double* lambda, double* u,
+                                 HamiltonianData& d) const {
+  if (max_.kind == ControlMaximisation::Kind::norm_bounded)
+    maximise_norm_bounded(z, lambda, u, d);
+  else
+    ascend_smooth(z, lambda, u, d);
+}
+
 namespace {
 // u^T M u for M = L L^T: the size of u in the metric of -H~_uu, against which
 // the Newton decrement |du|_M^2 is measured. Both are invariant to the units of
@@ -308,8 +316,9 @@ bool Hamiltonian::chord_steps(const double* z, const double* lambda, Eigen::Vect
 // by more than rounding (so that equal maxima reached twice do not flip). The
 // winner's chord factorisation is kept for the next call. Where the winner
 // changes along a flow, u* jumps: the flow's right-hand side is discontinuous
-// there (CVODES steps through it; the sensitivities miss the jump's term, so
-// the shooting Jacobian is inexact at such a switch).
+// there. The shooting therefore follows one branch with maximise_local and
+// locates the switches as events (shooting_function.cpp), with the jump of
+// the sensitivities at each.
 void Hamiltonian::maximise_smooth(const double* z, const double* lambda, double* u,
                                   HamiltonianData& d) const {
   const std::vector<Eigen::VectorXd>& offsets = max_.restart_offsets;

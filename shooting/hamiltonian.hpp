@@ -98,6 +98,14 @@ class Hamiltonian {
   // reached from it and from it plus each offset) and is unchanged on
   // failure. Throws ControlMaximisationError.
   void maximise(const double* z, const double* lambda, double* u, HamiltonianData& d) const;
+  // The maximum reached from the warm start alone, without the restarts: the
+  // branch of maxima that u follows along a flow (the shooting's switching
+  // events compare it with the others; ShootingOptions::branch_switching).
+  void maximise_local(const double* z, const double* lambda, double* u, HamiltonianData& d) const;
+  // Whether maximise() restarts (a smooth maximisation with restart offsets).
+  bool has_restarts() const {
+    return max_.kind == ControlMaximisation::Kind::smooth && !max_.restart_offsets.empty();
+  }
 
   // The flow Y' = (F, -dH~/dz) at the given control (normally u*(Y)).
   void flow(const double* Y, const double* u, double* dY, HamiltonianData& d) const;

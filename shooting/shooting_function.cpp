@@ -6,6 +6,7 @@
 #include <cstring>
 #include <exception>
 #include <functional>
+#include <limits>
 #include <sstream>
 #include <utility>
 
@@ -26,6 +27,18 @@ std::string format_time(double t) {
 // What the CVODES callbacks of one arc see. The control u*(Y) is cached with
 // the Y it belongs to (CVODES evaluates the right-hand side, its Jacobian and
 // the sensitivity right-hand side at the same Y), and so is the flow Jacobian.
+//
+// Branch switching (`local`): where H~ has several local maxima in u, the
+// right-hand side follows one of them (maximise_local, warm-started along the
+// flow) and the other maxima are tracked beside it, one per restart offset.
+// The event function g = H~(current) - max H~(others) falls through 0 where
+// another maximum overtakes the current one: there CVODES stops, the flow
+// switches to that maximum, and each sensitivity s = dY/dp jumps by
+//   s+ = s- + (Y'_A - Y'_B) ds*/dp,  ds*/dp = -(dg/dY . s-) / (dg/dY . Y'_A),
+// the classical jump of an ODE with a state-dependent switch; by the envelope
+// theorem dg/dY = dH~/dY(u_A) - dH~/dY(u_B) with dH~/dY = (dH~/dz, F). The
+// right-hand side is then smooth on every piece, and S, with its Jacobian, is
+// the derivative of a piecewise smooth function.
 struct FlowCallback {
   const Hamiltonian* h = nullptr;
   HamiltonianData* d = nullptr;
@@ -43,16 +56,83 @@ struct FlowCallback {
   std::exception_ptr fatal;
   std::string cvodes_message;
 
+  // Branch switching.
+  bool local = false;
+  struct Candidate {
+    Eigen::VectorXd u;
+    bool valid = false;  // u is a distinct maximum found at a nearby Y (a warm start)
+  };
+  std::vector<Candidate> candidates;             // one per restart offset
+  std::vector<HamiltonianData>* candidate_data;  // their scratch (and chord factorisations)
+  int best_candidate = -1;                       // of the last gap()
+  Eigen::VectorXd flow_current, flow_other;
+  std::vector<double> switch_s;  // normalised times of the switches, this evaluation
+  static constexpr int max_switches_per_arc = 400;
+
   static bool same(const Eigen::VectorXd& a, const double* b) {
     return std::memcmp(a.data(), b, sizeof(double) * a.size()) == 0;
   }
   void control_at(const double* Y) {
     if (u_valid && same(u_at, Y)) return;
     u_valid = false;
-    h->maximise(Y, Y + ny / 2, u.data(), *d);
+    if (local)
+      h->maximise_local(Y, Y + ny / 2, u.data(), *d);
+    else
+      h->maximise(Y, Y + ny / 2, u.data(), *d);
     u_at = Eigen::Map<const Eigen::VectorXd>(Y, ny);
     u_valid = true;
   }
+  // At the start of an arc: the global maximum over the restarts, whose
+  // branch the arc then follows; the other branches are searched afresh.
+  void start_branch(const double* Y) {
+    u_valid = J_valid = false;
+    h->maximise(Y, Y + ny / 2, u.data(), *d);
+    u_at = Eigen::Map<const Eigen::VectorXd>(Y, ny);
+    u_valid = true;
+    for (Candidate& c : candidates) c.valid = false;
+  }
+  // g = H~(current) - max over the other maxima (a positive constant without
+  // any). A candidate whose flow equals the current one (to 1e-7 relative per
+  // component) is the current maximum again, e.g. its angle turned by 2 pi.
+  double gap(const double* Y) {
+    control_at(Y);
+    const int nz = ny / 2;
+    const double H = h->value(Y, Y + nz, u.data(), *d);
+    h->flow(Y, u.data(), flow_current.data(), *d);
+    const std::vector<Eigen::VectorXd>& offsets = h->maximisation().restart_offsets;
+    best_candidate = -1;
+    double best = -std::numeric_limits<double>::infinity();
+    for (std::size_t j = 0; j < candidates.size(); ++j) {
+      Candidate& cj = candidates[j];
+      HamiltonianData& dj = (*candidate_data)[j];
+      auto distinct_from = [&](bool warm) {
+        if (!warm) {
+          cj.u = u + offsets[j];
+          dj.chord_valid = false;
+        }
+        try {
+          h->maximise_local(Y, Y + nz, cj.u.data(), dj);
+        } catch (const ControlMaximisationError&) {
+          return false;
+        }
+        h->flow(Y, cj.u.data(), flow_other.data(), dj);
+        for (int i = 0; i < ny; ++i)
+          if (std::abs(flow_other(i) - flow_current(i)) >
+              1e-7 * (std::abs(flow_other(i)) + std::abs(flow_current(i))))
+            return true;
+        return false;
+      };
+      cj.valid = (cj.valid && distinct_from(true)) || distinct_from(false);
+      if (!cj.valid) continue;
+      const double Hj = h->value(Y, Y + nz, cj.u.data(), dj);
+      if (std::isfinite(Hj) && Hj > best) {
+        best = Hj;
+        best_candidate = static_cast<int>(j);
+      }
+    }
+    return best_candidate < 0 ? 1.0 + std::abs(H) : H - best;
+  }
+
   void jacobian_at(const double* Y) {
     control_at(Y);
     if (J_valid && same(J_at, Y)) return;
@@ -131,6 +211,46 @@ int flow_sens_rhs(int Ns, realtype s, N_Vector y, N_Vector, N_Vector* yS, N_Vect
   });
 }
 
+int branch_gap(realtype s, N_Vector y, realtype* g, void* user) {
+  auto& c = *static_cast<FlowCallback*>(user);
+  return guarded(c, s, [&] {
+    g[0] = c.gap(N_VGetArrayPointer(y));
+    return std::isfinite(g[0]) ? 0 : c.recoverable(s, "the branch-switching gap is not finite");
+  });
+}
+
+// The switch at an event (FlowCallback): Y is continuous, the sensitivities
+// (columns of `sens`, ny x Ns) jump, and the flow continues on the new branch.
+void switch_branch(FlowCallback& c, double s, const double* Y, Eigen::MatrixXd& sens) {
+  c.gap(Y);  // at the event's Y exactly: the current and the overtaking maximum
+  if (c.best_candidate < 0)
+    throw SolverError("a branch-switching event at t = " + format_time(s * c.tf) +
+                      " s without another maximum of H");
+  const int nz = c.ny / 2;
+  HamiltonianData& dB = (*c.candidate_data)[c.best_candidate];
+  const Eigen::VectorXd uB = c.candidates[c.best_candidate].u;
+  Eigen::VectorXd gradA(c.ny), fA(c.ny), gradB(c.ny), fB(c.ny);
+  c.h->gradient(Y, Y + nz, c.u.data(), *c.d);
+  gradA << c.d->Hz, c.d->F;
+  fA << c.tf * c.d->F, -c.tf * c.d->Hz;
+  c.h->gradient(Y, Y + nz, uB.data(), dB);
+  gradB << dB.Hz, dB.F;
+  fB << c.tf * dB.F, -c.tf * dB.Hz;
+  const Eigen::VectorXd dg = gradA - gradB;
+  const double rate = dg.dot(fA);  // dg/ds before the switch (< 0 at a crossing)
+  if (!(std::abs(rate) > 1e-14 * dg.cwiseAbs().dot(fA.cwiseAbs())))
+    throw SolverError("a branch switch at t = " + format_time(s * c.tf) +
+                      " s where the two maxima of H touch without crossing");
+  for (int i = 0; i < sens.cols(); ++i) sens.col(i) -= (fA - fB) * (dg.dot(sens.col(i)) / rate);
+  c.u = uB;
+  c.d->chord_llt = dB.chord_llt;
+  c.d->chord_active = dB.chord_active;
+  c.d->chord_valid = dB.chord_valid;
+  c.u_valid = c.J_valid = false;
+  for (auto& cand : c.candidates) cand.valid = false;
+  c.switch_s.push_back(s);
+}
+
 void error_handler(int, const char* module, const char* function, char* msg, void* user) {
   auto& c = *static_cast<FlowCallback*>(user);
   c.cvodes_message = std::string(module) + "/" + function + ": " + msg;
@@ -146,6 +266,7 @@ struct ShootingFunction::Workspace {
   explicit Workspace(const Ocp& ocp) : data(ocp) {}
   sundials::Context context;
   HamiltonianData data;
+  std::vector<HamiltonianData> candidate_data;  // branch switching: one per restart offset
   FlowCallback callback;
 };
 
@@ -220,6 +341,15 @@ ShootingFunction::ShootingFunction(std::shared_ptr<const Ocp> ocp, ShootingOptio
   c.u.resize(nu_);
   c.dY.resize(2 * nz_);
   c.J.resize(2 * nz_, 2 * nz_);
+  c.local = options_.branch_switching && hamiltonian_.has_restarts();
+  if (c.local) {
+    const auto& offsets = hamiltonian_.maximisation().restart_offsets;
+    for (std::size_t j = 0; j < offsets.size(); ++j) work_->candidate_data.emplace_back(*ocp_);
+    c.candidates.resize(offsets.size());
+    c.candidate_data = &work_->candidate_data;
+    c.flow_current.resize(2 * nz_);
+    c.flow_other.resize(2 * nz_);
+  }
 }
 
 ShootingFunction::~ShootingFunction() = default;
@@ -314,13 +444,21 @@ long integrate_arc(const ShootingOptions& options, SUNContext ctx, FlowCallback&
           "CVodeSensSVtolerances");
     check(CVodeSetSensErrCon(mem, SUNTRUE), "CVodeSetSensErrCon");
   }
+  if (cb.local) {
+    check(CVodeRootInit(mem, 1, branch_gap), "CVodeRootInit");
+    int falling = -1;  // only where another maximum overtakes the current one
+    check(CVodeSetRootDirection(mem, &falling), "CVodeSetRootDirection");
+    check(CVodeSetNoInactiveRootWarn(mem), "CVodeSetNoInactiveRootWarn");
+  }
   cb.failure.clear();
   cb.failure_s = std::nan("");
   cb.cvodes_message.clear();
   cb.deadline = options.deadline;
   double s_now = request.s0;
+  int switches = 0;
+  Eigen::MatrixXd sens_at_switch;
   for (double target : request.outputs) {
-    if (target > s_now) {
+    while (target > s_now) {
       realtype reached = s_now;
       const int flag = CVode(mem, target, y.get(), &reached, CV_NORMAL);
       if (cb.fatal) std::rethrow_exception(std::exchange(cb.fatal, nullptr));
@@ -335,6 +473,33 @@ long integrate_arc(const ShootingOptions& options, SUNContext ctx, FlowCallback&
         else if (!cb.cvodes_message.empty())
           msg << " (" << cb.cvodes_message << ")";
         throw SolverError(msg.str());
+      }
+      if (flag == CV_ROOT_RETURN) {
+        if (++switches > FlowCallback::max_switches_per_arc)
+          throw SolverError("more than " + std::to_string(FlowCallback::max_switches_per_arc) +
+                            " switches between maxima of H on arc " + std::to_string(request.arc) +
+                            " (by t = " + format_time(reached * cb.tf) + " s): chattering?");
+        sens_at_switch.resize(ny, Ns);
+        if (Ns > 0) {
+          realtype at;
+          check(CVodeGetSens(mem, &at, yS.get()), "CVodeGetSens");
+          for (int i = 0; i < Ns; ++i)
+            sens_at_switch.col(i) =
+                Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(yS[i]), ny);
+        }
+        try {
+          switch_branch(cb, reached, N_VGetArrayPointer(y.get()), sens_at_switch);
+        } catch (const ControlMaximisationError& e) {
+          throw SolverError("at a branch switch at t = " + format_time(reached * cb.tf) +
+                            " s: " + e.what());
+        }
+        for (int i = 0; i < Ns; ++i)
+          Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(yS[i]), ny) = sens_at_switch.col(i);
+        check(CVodeReInit(mem, reached, y.get()), "CVodeReInit");
+        if (Ns > 0) check(CVodeSensReInit(mem, CV_STAGGERED, yS.get()), "CVodeSensReInit");
+        check(CVodeSetStopTime(mem, request.s1), "CVodeSetStopTime");
+        s_now = reached;
+        continue;
       }
       s_now = target;
     }
@@ -374,6 +539,7 @@ void ShootingFunction::evaluate_impl(const Eigen::VectorXd& x, Eigen::VectorXd& 
   S.resize(n_);
   if (J != nullptr) J->setZero(n_, n_);
   Eigen::MatrixXd u_found = u_start_;
+  cb.switch_s.clear();
   Eigen::VectorXd Y(ny);
   Y << z0_, x.head(nz);
   long steps = 0;
@@ -399,10 +565,9 @@ void ShootingFunction::evaluate_impl(const Eigen::VectorXd& x, Eigen::VectorXd& 
       sens.resize(ny, 0);
     }
     cb.u = u_start_.col(k);
-    cb.u_valid = cb.J_valid = false;
     const double s0 = node_s(k), s1 = node_s(k + 1);
     try {
-      cb.control_at(Y.data());
+      cb.start_branch(Y.data());
     } catch (const ControlMaximisationError& e) {
       throw SolverError("no control maximiser at t = " + format_time(s0 * T) + " s (start of arc " +
                         std::to_string(k) + "): " + e.what());
@@ -472,6 +637,8 @@ void ShootingFunction::evaluate_impl(const Eigen::VectorXd& x, Eigen::VectorXd& 
   if (J != nullptr && !J->allFinite()) throw SolverError("the shooting Jacobian is not finite");
   u_start_ = u_found;
   last_steps_ = steps;
+  last_switch_t_.clear();
+  for (double s : cb.switch_s) last_switch_t_.push_back(s * T);
 }
 
 void ShootingFunction::set_tolerances(double rtol, double atol) {
@@ -496,9 +663,8 @@ Eigen::VectorXd ShootingFunction::unknowns(const Eigen::VectorXd& costate0, doub
   Eigen::MatrixXd none(2 * nz_, 0);
   for (int k = 0; k + 1 < K_; ++k) {
     cb.u = u_start_.col(k);
-    cb.u_valid = cb.J_valid = false;
     try {
-      cb.control_at(Y.data());
+      cb.start_branch(Y.data());
     } catch (const ControlMaximisationError& e) {
       throw SolverError("no control maximiser at t = " + format_time(node_s(k) * T) +
                         " s: " + e.what());
@@ -546,6 +712,7 @@ Extremal ShootingFunction::extremal(const Eigen::VectorXd& x, int points_per_arc
   cb.tf = T;
   cb.tf_sensitivity = -1;
   HamiltonianData& d = work_->data;
+  cb.switch_s.clear();
   Extremal e;
   e.tf = T;
   const int M = K_ * points_per_arc;
@@ -576,8 +743,12 @@ Extremal ShootingFunction::extremal(const Eigen::VectorXd& x, int points_per_arc
     else
       Y = x.segment(node_index(k), ny);
     cb.u = u_start_.col(k);
-    cb.u_valid = cb.J_valid = false;
     const double s0 = node_s(k), s1 = node_s(k + 1);
+    try {
+      cb.start_branch(Y.data());
+    } catch (const ControlMaximisationError& err) {
+      throw SolverError("no control maximiser at t = " + format_time(s0 * T) + " s: " + err.what());
+    }
     record(k, s0, Y.data());
     ArcRequest request;
     request.arc = k;
@@ -590,6 +761,7 @@ Extremal ShootingFunction::extremal(const Eigen::VectorXd& x, int points_per_arc
     request.at_output = [&](double s, const double* Yp) { record(k, s, Yp); };
     integrate_arc(options_, work_->context, cb, typical_y_, Y, none, {}, request);
   }
+  for (double s : cb.switch_s) e.switch_t.push_back(s * T);
   return e;
 }
 

@@ -56,6 +56,12 @@ struct ShootingOptions {
   // Hessian at every right-hand side), so a wall-time limit checked between
   // evaluations alone is not one.
   std::optional<std::chrono::steady_clock::time_point> deadline;
+  // Where the control maximisation has restarts (several local maxima of H~,
+  // Problems 7 and 8), follow one maximum along the flow and switch to another
+  // at the event where it overtakes, with the sensitivities' jump there
+  // (shooting_function.cpp). Off: the restarts at every right-hand side, so
+  // the RHS jumps inside CVODES' steps and the Jacobian misses the jumps.
+  bool branch_switching = true;
 };
 
 // An extremal sampled on a grid (for output, diagnostics and tests). Arcs are
@@ -63,12 +69,13 @@ struct ShootingOptions {
 // of the next); at a solution the two agree.
 struct Extremal {
   double tf = 0.0;
-  std::vector<double> s;        // normalised times
-  std::vector<int> arc;         // the arc of each sample
-  Eigen::MatrixXd z;            // nz x M
-  Eigen::MatrixXd costate;      // nz x M
-  Eigen::MatrixXd u;            // nu x M, u*(z, lambda)
-  Eigen::VectorXd hamiltonian;  // H~ at each sample
+  std::vector<double> s;         // normalised times
+  std::vector<int> arc;          // the arc of each sample
+  Eigen::MatrixXd z;             // nz x M
+  Eigen::MatrixXd costate;       // nz x M
+  Eigen::MatrixXd u;             // nu x M, u*(z, lambda)
+  Eigen::VectorXd hamiltonian;   // H~ at each sample
+  std::vector<double> switch_t;  // times where u* switched to another maximum of H~
   std::vector<double> t() const;
 };
 
@@ -128,6 +135,8 @@ class ShootingFunction {
 
   // Steps CVODES took in the last evaluation, over all arcs.
   long last_steps() const { return last_steps_; }
+  // Times where u* switched between maxima of H~ in the last evaluation of S.
+  const std::vector<double>& last_switch_times() const { return last_switch_t_; }
 
  private:
   struct Workspace;
@@ -148,6 +157,7 @@ class ShootingFunction {
   Eigen::VectorXd typical_x_;  // n: sensitivity error weights (pbar)
   std::vector<std::string> unknown_names_, equation_names_;
   long last_steps_ = 0;
+  std::vector<double> last_switch_t_;
   std::unique_ptr<Workspace> work_;
 };
 

@@ -12,6 +12,7 @@
 #include "core/derivative_check.hpp"
 #include "double_integrator.hpp"
 #include "numerics_support.hpp"
+#include "ocp/ocp_model.hpp"
 #include "registry.hpp"
 #include "shooting/shooting_function.hpp"
 
@@ -221,6 +222,134 @@ TEST(IndirectShooting, JacobianMatchesFiniteDifferencesOnTheOpenLoopDescent) {
     ::testing::Test::RecordProperty("open_loop_" + std::to_string(arcs) + "_arcs_jacobian_s",
                                     sci(r.jacobian_s));
     EXPECT_LE(r.check.max_error, 1e-6) << arcs << " arcs: " << r.check.report();
+  }
+}
+
+// x1' = cos u, x2' = 1, l = w (u - 2 pi x2 - a x1)^2, x1(1) = 0.6, tf = 1: H =
+// lambda1 cos u + lambda2 - l has a maximum near u = 0 and one near 2 pi
+// (restart offsets +-2 pi); the penalty's centre c = 2 pi x2 + a x1 moves
+// between them, and they are equally high where c = pi. u* switches there,
+// at a time that depends on x1, hence on lambda(0): the flow of lambda jumps
+// (lambda' = 2 w (u - c) (a, 2 pi) changes sign), and so does dY/dlambda(0).
+struct SwitchingMaxima {
+  static constexpr int nx = 2;
+  static constexpr int nu = 1;
+  static constexpr int nw_max = 1;
+  static constexpr int nc = 0;
+  static constexpr bool stochastic = false;
+  static constexpr double w = 0.05, a = 0.5;
+  SwitchingMaxima() {
+    data_.name = "switching_maxima";
+    data_.state_names = {"x1", "x2"};
+    data_.control_names = {"u"};
+    data_.m0 = Eigen::VectorXd::Zero(2);
+    data_.P0 = data_.Q = data_.Qf = Eigen::MatrixXd::Zero(2, 2);
+    data_.u_lower = Eigen::VectorXd::Constant(1, -1e300);
+    data_.u_upper = Eigen::VectorXd::Constant(1, 1e300);
+    data_.u_guess = Eigen::VectorXd::Zero(1);
+    data_.target = {TargetComponent{0, 0.6}};
+    data_.tf.free = false;
+    data_.tf.value = 1.0;
+    data_.control_maximisation.restart_offsets = {Eigen::VectorXd::Constant(1, 2 * M_PI),
+                                                  Eigen::VectorXd::Constant(1, -2 * M_PI)};
+  }
+  const ProblemData& data() const { return data_; }
+  template <class T>
+  void f(const T*, const T* u, T* dx) const {
+    using std::cos;
+    dx[0] = cos(u[0]);
+    dx[1] = T(1.0);
+  }
+  template <class T>
+  void G(const T*, const T*, T* g) const {
+    g[0] = g[1] = T(0.0);
+  }
+  template <class T>
+  T running_cost(const T* x, const T* u) const {
+    const T e = u[0] - 2 * M_PI * x[1] - a * x[0];
+    return w * e * e;
+  }
+  template <class T>
+  T regularization(const T*) const {
+    return T(0.0);
+  }
+  template <class T>
+  T terminal_cost(const T*) const {
+    return T(0.0);
+  }
+  template <class T>
+  void path_constraints(const T*, const T*, const T*, T*) const {}
+  void sde_drift(const double* x, const double* u, double* dx) const { f(x, u, dx); }
+  double control_norm(const double*, const double* u) const { return std::abs(u[0]); }
+  ProblemData data_;
+};
+
+// With the switch as an event and the sensitivities' jump there, the Jacobian
+// is that of S; with the restarts inside the right-hand side it misses the
+// jump's term. Newton then converges quadratically to an extremal whose
+// control is the global maximiser of H at every sample.
+TEST(IndirectShooting, BranchSwitchesAreEventsWithTheSensitivityJump) {
+  const auto ocp = make_ocp(SwitchingMaxima());
+  const Eigen::VectorXd x0 = Eigen::Vector2d(0.8, -0.1);
+  ShootingFunction shooting(ocp, tight(1));
+  const JacobianReport r = check_shooting_jacobian(shooting, x0);
+  ASSERT_EQ(shooting.last_switch_times().size(), 1u);
+  const double t_switch = shooting.last_switch_times()[0];
+  EXPECT_GT(t_switch, 0.3);
+  EXPECT_LT(t_switch, 0.5);
+  ::testing::Test::RecordProperty("switching_fd_error", sci(r.check.max_error));
+  EXPECT_LE(r.check.max_error, 1e-6) << r.check.report();
+
+  ShootingOptions plain = tight(1);
+  plain.branch_switching = false;
+  ShootingFunction without_events(ocp, plain);
+  const JacobianReport r_plain = check_shooting_jacobian(without_events, x0);
+  EXPECT_GT(r_plain.check.max_error, 1e-3) << r_plain.check.report();
+
+  Eigen::VectorXd x = x0, S;
+  Eigen::MatrixXd J;
+  std::vector<double> residuals;
+  for (int it = 0; it < 20; ++it) {
+    shooting.evaluate(x, S, J);
+    residuals.push_back(S.norm());
+    if (S.norm() < 1e-12) break;
+    // Backtracking on |S| (a full step from x0 leaves the branch near u = 0).
+    const Eigen::VectorXd dx = J.partialPivLu().solve(S);
+    Eigen::VectorXd trial_S;
+    double t = 1.0;
+    for (; t > 1e-3; t *= 0.5) {
+      try {
+        shooting.evaluate(x - t * dx, trial_S);
+      } catch (const SolverError&) {
+        continue;
+      }
+      if (trial_S.norm() < S.norm()) break;
+    }
+    x -= t * dx;
+  }
+  ASSERT_LT(residuals.back(), 1e-12) << "residuals " << ::testing::PrintToString(residuals);
+  // Quadratic: once below 1e-3, each residual is below 10 times the square of
+  // the last, down to the integration's floor (rtol 1e-12).
+  ::testing::Test::RecordProperty("switching_newton_residuals",
+                                  ::testing::PrintToString(residuals));
+  int quadratic_steps = 0;
+  for (std::size_t i = 1; i < residuals.size(); ++i)
+    if (residuals[i - 1] < 1e-3 && residuals[i - 1] > 1e-6) {
+      ++quadratic_steps;
+      EXPECT_LT(residuals[i], 10 * residuals[i - 1] * residuals[i - 1])
+          << ::testing::PrintToString(residuals);
+    }
+  EXPECT_GE(quadratic_steps, 1) << ::testing::PrintToString(residuals);
+  const Extremal e = shooting.extremal(x, 201);
+  ASSERT_EQ(e.switch_t.size(), 1u);
+  HamiltonianData d(*ocp);
+  const Hamiltonian& h = shooting.hamiltonian();
+  for (int j = 0; j < e.u.cols(); ++j) {
+    const double Hstar = h.value(e.z.col(j).data(), e.costate.col(j).data(), e.u.col(j).data(), d);
+    for (double v = -8.0; v <= 14.0; v += 2e-3)
+      ASSERT_LE(h.value(e.z.col(j).data(), e.costate.col(j).data(), &v, d),
+                Hstar + 1e-9 * (1 + std::abs(Hstar)))
+          << "t = " << e.s[j] << ", u = " << v << " beats u* = " << e.u(0, j);
   }
 }
 
