@@ -75,10 +75,19 @@ struct FlowCallback {
   void control_at(const double* Y) {
     if (u_valid && same(u_at, Y)) return;
     u_valid = false;
-    if (local)
-      h->maximise_local(Y, Y + ny / 2, u.data(), *d);
-    else
+    if (local) {
+      // Where the branch followed ends (a fold: its maximum merges with a
+      // saddle) before another overtakes it, which an extremal does not do
+      // but a Newton iterate may, u* jumps to the highest maximum left, inside
+      // CVODES' step as without events (the Jacobian is inexact there).
+      try {
+        h->maximise_local(Y, Y + ny / 2, u.data(), *d);
+      } catch (const ControlMaximisationError&) {
+        h->maximise(Y, Y + ny / 2, u.data(), *d);
+      }
+    } else {
       h->maximise(Y, Y + ny / 2, u.data(), *d);
+    }
     u_at = Eigen::Map<const Eigen::VectorXd>(Y, ny);
     u_valid = true;
   }
@@ -137,7 +146,18 @@ struct FlowCallback {
     control_at(Y);
     if (J_valid && same(J_at, Y)) return;
     J_valid = false;
-    h->flow_jacobian(Y, u.data(), dY.data(), J.data(), nullptr, *d);
+    try {
+      h->flow_jacobian(Y, u.data(), dY.data(), J.data(), nullptr, *d);
+    } catch (const ControlMaximisationError&) {
+      if (!local) throw;
+      // The chord steps of the local maximisation converged to a point
+      // whose exact Hessian fails Legendre-Clebsch: the branch has passed
+      // its fold. As above: the highest maximum left.
+      u_valid = false;
+      h->maximise(Y, Y + ny / 2, u.data(), *d);
+      u_valid = true;
+      h->flow_jacobian(Y, u.data(), dY.data(), J.data(), nullptr, *d);
+    }
     J_at = u_at;
     J_valid = true;
   }
@@ -221,12 +241,14 @@ int branch_gap(realtype s, N_Vector y, realtype* g, void* user) {
 
 // The switch at an event (FlowCallback): Y is continuous, the sensitivities
 // (columns of `sens`, ny x Ns) jump, and the flow continues on the new branch.
-void switch_branch(FlowCallback& c, double s, const double* Y, Eigen::MatrixXd& sens) {
-  c.gap(Y);  // at the event's Y exactly: the current and the overtaking maximum
-  if (c.best_candidate < 0)
-    throw SolverError("a branch-switching event at t = " + format_time(s * c.tf) +
-                      " s without another maximum of H");
+// Returns false, and changes nothing, where no other maximum is as high as the
+// current one at the event (the current branch was replaced inside the step,
+// where it ended at a fold: FlowCallback::control_at).
+bool switch_branch(FlowCallback& c, double s, const double* Y, Eigen::MatrixXd& sens) {
+  const double g = c.gap(Y);
   const int nz = c.ny / 2;
+  if (c.best_candidate < 0 || g > 1e-8 * (1.0 + std::abs(c.h->value(Y, Y + nz, c.u.data(), *c.d))))
+    return false;
   HamiltonianData& dB = (*c.candidate_data)[c.best_candidate];
   const Eigen::VectorXd uB = c.candidates[c.best_candidate].u;
   Eigen::VectorXd gradA(c.ny), fA(c.ny), gradB(c.ny), fB(c.ny);
@@ -249,6 +271,7 @@ void switch_branch(FlowCallback& c, double s, const double* Y, Eigen::MatrixXd& 
   c.u_valid = c.J_valid = false;
   for (auto& cand : c.candidates) cand.valid = false;
   c.switch_s.push_back(s);
+  return true;
 }
 
 void error_handler(int, const char* module, const char* function, char* msg, void* user) {
@@ -488,7 +511,10 @@ long integrate_arc(const ShootingOptions& options, SUNContext ctx, FlowCallback&
                 Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(yS[i]), ny);
         }
         try {
-          switch_branch(cb, reached, N_VGetArrayPointer(y.get()), sens_at_switch);
+          if (!switch_branch(cb, reached, N_VGetArrayPointer(y.get()), sens_at_switch)) {
+            s_now = reached;  // CVODES goes on from the event, as it would have
+            continue;
+          }
         } catch (const ControlMaximisationError& e) {
           throw SolverError("at a branch switch at t = " + format_time(reached * cb.tf) +
                             " s: " + e.what());

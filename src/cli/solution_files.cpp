@@ -37,6 +37,7 @@ nlohmann::json indirect_block(std::shared_ptr<const Ocp> ocp, const IndirectSolu
           {"scaled_residual", is.summary.scaled_residual},
           {"worst_equation", is.summary.worst_equation_name},
           {"report", is.summary.report()},
+          {"switch_times", is.extremal.switch_t},
           {"maximum_condition", maximum}};
 }
 
