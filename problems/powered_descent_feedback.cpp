@@ -1,5 +1,6 @@
 #include "powered_descent_feedback.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -52,8 +53,20 @@ PoweredDescentFeedback<saturation>::PoweredDescentFeedback(const Config& config)
   for (int i = 2; i < nu; ++i) data_.u_lower(i) = -gain_max, data_.u_upper(i) = gain_max;
   // H~ can have several local maxima in the thrust angle (two on parts of
   // Problem 7's horizon, README): the indirect method's maximisation also
-  // ascends from the warm start's angle turned by a quarter and a half turn.
-  for (const double turn : {M_PI / 2, -M_PI / 2, M_PI}) {
+  // ascends from the warm start's angle turned by 2 pi k / (n + 1), k = 1..n,
+  // each taken in (-pi, pi], the smaller turns first (n = 3: +-pi/2, pi).
+  const long restarts = config.integer("angle_restarts");
+  if (restarts < 0 || restarts > 64)
+    throw InputError("config key 'angle_restarts' must be in 0..64, got " +
+                     std::to_string(restarts));
+  std::vector<double> turns;
+  for (long k = 1; k <= restarts; ++k)
+    turns.push_back(std::remainder(2 * M_PI * k / (restarts + 1), 2 * M_PI));
+  std::stable_sort(turns.begin(), turns.end(), [](double a, double b) {
+    return std::abs(a) < std::abs(b) - 1e-12 ||
+           (std::abs(std::abs(a) - std::abs(b)) <= 1e-12 && a > b);
+  });
+  for (const double turn : turns) {
     Eigen::VectorXd offset = Eigen::VectorXd::Zero(nu);
     offset(1) = turn;
     data_.control_maximisation.restart_offsets.push_back(offset);
@@ -61,6 +74,14 @@ PoweredDescentFeedback<saturation>::PoweredDescentFeedback(const Config& config)
   data_.u_guess = Eigen::VectorXd::Zero(nu);
   data_.u_guess(0) = 0.5 * (p_.umin + p_.umax);
   data_.u_guess(1) = M_PI / 2;  // thrust pointing up
+  // And from the mid command without gains at the warm start's angle: on
+  // Problem 7's direct solution the command sits at the top of its box at
+  // every node, while a maximum with the command inside it (about 0.78, gains
+  // ~1e-3) is higher by 2e2 to 9e2 and is not reached by turning the angle.
+  Eigen::VectorXd mid = Eigen::VectorXd::Zero(nu);
+  mid(0) = data_.u_guess(0);
+  mid(1) = std::nan("");
+  data_.control_maximisation.restart_points.push_back(mid);
   // From the constant guess with free gains IPOPT wandered (tf -> 1 s, restoration
   // failures); with the gains first held at 0 the plan converges like Problem 5.
   for (int i = 2; i < nu; ++i) data_.warm_start_frozen_controls.push_back(i);

@@ -217,6 +217,17 @@ void Hamiltonian::maximise(const double* z, const double* lambda, double* u,
     maximise_smooth(z, lambda, u, d);
 }
 
+void Hamiltonian::restart_start(int j, const Eigen::VectorXd& u, Eigen::VectorXd& start) const {
+  const auto& offsets = max_.restart_offsets;
+  if (j < static_cast<int>(offsets.size())) {
+    start = u + offsets[j];
+    return;
+  }
+  start = max_.restart_points.at(j - offsets.size());
+  for (int i = 0; i < nu_; ++i)
+    if (std::isnan(start(i))) start(i) = u(i);
+}
+
 void Hamiltonian::maximise_local(const double* z, const double* lambda, double* u,
                                  HamiltonianData& d) const {
   if (max_.kind == ControlMaximisation::Kind::norm_bounded)
@@ -311,9 +322,9 @@ bool Hamiltonian::chord_steps(const double* z, const double* lambda, Eigen::Vect
 // step, i.e. where the Cholesky factorisation of -H~_uu on the free controls
 // exists: a strict local maximum (Legendre-Clebsch). A saddle or an unbounded
 // H~ never passes.
-// The ascent from the warm start, then from the warm start plus each restart
-// offset; the highest maximum wins, the warm start's unless another is higher
-// by more than rounding (so that equal maxima reached twice do not flip). The
+// The ascent from the warm start, then from each restart (the warm start
+// plus each offset, and each restart point); the highest maximum wins, the warm start's unless
+// another is higher by more than rounding (so that equal maxima reached twice do not flip). The
 // winner's chord factorisation is kept for the next call. Where the winner
 // changes along a flow, u* jumps: the flow's right-hand side is discontinuous
 // there. The shooting therefore follows one branch with maximise_local and
@@ -321,8 +332,8 @@ bool Hamiltonian::chord_steps(const double* z, const double* lambda, Eigen::Vect
 // the sensitivities at each.
 void Hamiltonian::maximise_smooth(const double* z, const double* lambda, double* u,
                                   HamiltonianData& d) const {
-  const std::vector<Eigen::VectorXd>& offsets = max_.restart_offsets;
-  if (offsets.empty()) return ascend_smooth(z, lambda, u, d);
+  const int restarts = restart_count();
+  if (restarts == 0) return ascend_smooth(z, lambda, u, d);
   const Eigen::VectorXd start = Eigen::Map<const Eigen::VectorXd>(u, nu_);
   Eigen::VectorXd v, best;
   double best_H = -std::numeric_limits<double>::infinity();
@@ -330,10 +341,11 @@ void Hamiltonian::maximise_smooth(const double* z, const double* lambda, double*
   std::vector<char> best_active;
   int best_newton = 0, best_chord = 0;
   std::string warm_error;
-  for (std::size_t j = 0; j <= offsets.size(); ++j) {
-    v = start;
-    if (j > 0) {
-      v += offsets[j - 1];
+  for (int j = 0; j <= restarts; ++j) {
+    if (j == 0) {
+      v = start;
+    } else {
+      restart_start(j - 1, start, v);
       d.chord_valid = false;  // the chords belong to the warm start's maximum
     }
     try {

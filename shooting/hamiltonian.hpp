@@ -94,8 +94,8 @@ class Hamiltonian {
   void hessian(const double* z, const double* lambda, const double* u, HamiltonianData& d) const;
 
   // u <- argmax_u H~(z, lambda, u) over the box of u. `u` is the warm start
-  // (smooth; with the problem's restart offsets, the highest of the maxima
-  // reached from it and from it plus each offset) and is unchanged on
+  // (smooth; with the problem's restarts, the highest of the maxima reached
+  // from it, from it plus each offset and from each restart point) and is unchanged on
   // failure. Throws ControlMaximisationError.
   void maximise(const double* z, const double* lambda, double* u, HamiltonianData& d) const;
   // The maximum reached from the warm start alone, without the restarts: the
@@ -104,8 +104,15 @@ class Hamiltonian {
   void maximise_local(const double* z, const double* lambda, double* u, HamiltonianData& d) const;
   // Whether maximise() restarts (a smooth maximisation with restart offsets).
   bool has_restarts() const {
-    return max_.kind == ControlMaximisation::Kind::smooth && !max_.restart_offsets.empty();
+    return max_.kind == ControlMaximisation::Kind::smooth &&
+           (!max_.restart_offsets.empty() || !max_.restart_points.empty());
   }
+  // The restarts from warm start u: u + offset j for j < offsets, then the
+  // restart points with u's values for their NaN components.
+  int restart_count() const {
+    return static_cast<int>(max_.restart_offsets.size() + max_.restart_points.size());
+  }
+  void restart_start(int j, const Eigen::VectorXd& u, Eigen::VectorXd& start) const;
 
   // The flow Y' = (F, -dH~/dz) at the given control (normally u*(Y)).
   void flow(const double* Y, const double* u, double* dY, HamiltonianData& d) const;

@@ -62,7 +62,10 @@ struct FlowCallback {
     Eigen::VectorXd u;
     bool valid = false;  // u is a distinct maximum found at a nearby Y (a warm start)
   };
-  std::vector<Candidate> candidates;             // one per restart offset
+  // One per restart offset (started from the current control plus the
+  // offset when it has none), and last the maximum left at the last switch
+  // (warm only): it may overtake again, and need not be reachable by an offset.
+  std::vector<Candidate> candidates;
   std::vector<HamiltonianData>* candidate_data;  // their scratch (and chord factorisations)
   int best_candidate = -1;                       // of the last gap()
   Eigen::VectorXd flow_current, flow_other;
@@ -108,15 +111,17 @@ struct FlowCallback {
     const int nz = ny / 2;
     const double H = h->value(Y, Y + nz, u.data(), *d);
     h->flow(Y, u.data(), flow_current.data(), *d);
-    const std::vector<Eigen::VectorXd>& offsets = h->maximisation().restart_offsets;
+    const std::size_t restarts = candidates.size() - 1;
     best_candidate = -1;
     double best = -std::numeric_limits<double>::infinity();
     for (std::size_t j = 0; j < candidates.size(); ++j) {
       Candidate& cj = candidates[j];
       HamiltonianData& dj = (*candidate_data)[j];
+      const bool left_behind = j == restarts;
       auto distinct_from = [&](bool warm) {
         if (!warm) {
-          cj.u = u + offsets[j];
+          if (left_behind) return false;
+          h->restart_start(static_cast<int>(j), u, cj.u);
           dj.chord_valid = false;
         }
         try {
@@ -264,12 +269,23 @@ bool switch_branch(FlowCallback& c, double s, const double* Y, Eigen::MatrixXd& 
     throw SolverError("a branch switch at t = " + format_time(s * c.tf) +
                       " s where the two maxima of H touch without crossing");
   for (int i = 0; i < sens.cols(); ++i) sens.col(i) -= (fA - fB) * (dg.dot(sens.col(i)) / rate);
-  c.u = uB;
-  c.d->chord_llt = dB.chord_llt;
-  c.d->chord_active = dB.chord_active;
-  c.d->chord_valid = dB.chord_valid;
-  c.u_valid = c.J_valid = false;
+  // The new branch's chord state first: dB may be the slot reused below.
+  const Eigen::LLT<Eigen::MatrixXd> llt_B = dB.chord_llt;
+  const std::vector<char> active_B = dB.chord_active;
+  const bool valid_B = dB.chord_valid;
   for (auto& cand : c.candidates) cand.valid = false;
+  FlowCallback::Candidate& left = c.candidates.back();
+  HamiltonianData& d_left = c.candidate_data->back();
+  left.u = c.u;
+  left.valid = true;
+  d_left.chord_llt = c.d->chord_llt;
+  d_left.chord_active = c.d->chord_active;
+  d_left.chord_valid = c.d->chord_valid;
+  c.u = uB;
+  c.d->chord_llt = llt_B;
+  c.d->chord_active = active_B;
+  c.d->chord_valid = valid_B;
+  c.u_valid = c.J_valid = false;
   c.switch_s.push_back(s);
   return true;
 }
@@ -366,9 +382,9 @@ ShootingFunction::ShootingFunction(std::shared_ptr<const Ocp> ocp, ShootingOptio
   c.J.resize(2 * nz_, 2 * nz_);
   c.local = options_.branch_switching && hamiltonian_.has_restarts();
   if (c.local) {
-    const auto& offsets = hamiltonian_.maximisation().restart_offsets;
-    for (std::size_t j = 0; j < offsets.size(); ++j) work_->candidate_data.emplace_back(*ocp_);
-    c.candidates.resize(offsets.size());
+    const int restarts = hamiltonian_.restart_count();
+    for (int j = 0; j <= restarts; ++j) work_->candidate_data.emplace_back(*ocp_);
+    c.candidates.resize(restarts + 1);
     c.candidate_data = &work_->candidate_data;
     c.flow_current.resize(2 * nz_);
     c.flow_other.resize(2 * nz_);

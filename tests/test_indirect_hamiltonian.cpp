@@ -508,6 +508,55 @@ TEST(IndirectControlMaximisation, RestartOffsetsReachTheGlobalMaximum) {
   EXPECT_NEAR(again, u_multi, 1e-12);
 }
 
+// A restart point (absolute, NaN components from the warm start) reaches the
+// global maximum that no offset of the warm start does.
+TEST(IndirectControlMaximisation, RestartPointsReachTheGlobalMaximum) {
+  const double z = 0.0, lambda = 1.0;
+  TwoMaxima with_point({Eigen::VectorXd::Constant(1, 0.5)});  // an offset that stays local
+  with_point.data_.control_maximisation.restart_points = {Eigen::VectorXd::Constant(1, 0.0)};
+  const Hamiltonian multi(make_ocp(with_point));
+  const Hamiltonian offset_only(make_ocp(TwoMaxima({Eigen::VectorXd::Constant(1, 0.5)})));
+  HamiltonianData dm(multi.ocp()), d1(offset_only.ocp());
+  double u_point = 6.0, u_offset = 6.0;
+  multi.maximise(&z, &lambda, &u_point, dm);
+  offset_only.maximise(&z, &lambda, &u_offset, d1);
+  EXPECT_LT(std::abs(u_point), 0.5);
+  EXPECT_GT(u_offset, 5.5);
+  EXPECT_EQ(multi.restart_count(), 2);
+  // A NaN component takes the warm start's value.
+  TwoMaxima nan_point({});
+  nan_point.data_.control_maximisation.restart_points = {Eigen::VectorXd::Constant(1, NAN)};
+  const Hamiltonian h_nan(make_ocp(nan_point));
+  Eigen::VectorXd start;
+  h_nan.restart_start(0, Eigen::VectorXd::Constant(1, 6.0), start);
+  EXPECT_EQ(start(0), 6.0);
+}
+
+// angle_restarts = n: the thrust angle turned by 2 pi k / (n + 1) in (-pi, pi],
+// the smaller turns first; n = 3 is the +-pi/2, pi of before.
+TEST(IndirectControlMaximisation, AngleRestartsFollowTheConfig) {
+  for (const char* problem : {"powered_descent_saturated", "powered_descent_chance"}) {
+    const auto p3 = load_problem(problem, {});
+    const auto& o3 = p3.ocp->data().control_maximisation.restart_offsets;
+    ASSERT_EQ(o3.size(), 3u) << problem;
+    EXPECT_NEAR(o3[0](1), M_PI / 2, 1e-15);
+    EXPECT_NEAR(o3[1](1), -M_PI / 2, 1e-15);
+    EXPECT_NEAR(std::abs(o3[2](1)), M_PI, 1e-15);
+    for (const auto& o : o3) EXPECT_EQ(o.norm(), std::abs(o(1)));  // the angle alone
+    ASSERT_EQ(p3.ocp->data().control_maximisation.restart_points.size(), 1u);
+    EXPECT_TRUE(std::isnan(p3.ocp->data().control_maximisation.restart_points[0](1)));
+    const auto p11 = load_problem(problem, {"angle_restarts=11"});
+    const auto& o11 = p11.ocp->data().control_maximisation.restart_offsets;
+    ASSERT_EQ(o11.size(), 11u);
+    for (std::size_t k = 1; k < o11.size(); ++k)
+      EXPECT_LE(std::abs(o11[k - 1](1)), std::abs(o11[k](1)) + 1e-12);
+    EXPECT_TRUE(load_problem(problem, {"angle_restarts=0"})
+                    .ocp->data()
+                    .control_maximisation.restart_offsets.empty());
+    EXPECT_THROW(load_problem(problem, {"angle_restarts=-1"}), InputError);
+  }
+}
+
 TEST(IndirectControlMaximisation, NormBoundedRefusesTheBangBangLimit) {
   const auto problem = load_problem("powered_descent_open_loop", {});
   ControlMaximisation m = problem.ocp->data().control_maximisation;

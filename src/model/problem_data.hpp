@@ -56,6 +56,10 @@ struct ControlMaximisation {
   // from the warm start alone follows one maximum until it vanishes, while the
   // maximum condition asks for the global one.
   std::vector<Eigen::VectorXd> restart_offsets;
+  // Smooth: and from each of these controls, a NaN component taking the warm
+  // start's value. Problem 7's maximum with the mean command inside its box is
+  // reached from the mid command with no gains, not by turning the angle.
+  std::vector<Eigen::VectorXd> restart_points;
 };
 
 struct ProblemData {
