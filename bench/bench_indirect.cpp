@@ -1,5 +1,6 @@
 // The indirect method on paper Problem 5 as printed (eps_b = 0.1; Problem 7
-// does not yet solve indirectly, see README): one shooting-function
+// does not yet solve indirectly, see README, but its shooting function is
+// timed below): one shooting-function
 // evaluation, one Jacobian by CVODES forward sensitivities against one by
 // forward differences of S, and one Newton solve warm-started from a 1%
 // perturbation of the converged unknowns, beside one direct collocation at
@@ -90,6 +91,58 @@ void DirectCollocation150(benchmark::State& state) {
   state.counters["ipopt_iterations"] = iterations;
 }
 
+// Problem 7 (eps = 0.02), 20 arcs from its 40-node held-trapezoid collocation
+// (multipliers, nodes, controls): S, and S with its Jacobian, with the
+// switches between maxima of H as events (range 1) and with the restarts
+// inside every right-hand side (range 0), as before d974bdc.
+struct SaturatedStart {
+  statlin::ProblemInstance problem;
+  statlin::IndirectGuess guess;
+};
+
+const SaturatedStart& saturated_start() {
+  static const SaturatedStart c = [] {
+    SaturatedStart r{statlin::load_problem("powered_descent_saturated", {}), {}};
+    statlin::DirectOptions d;
+    d.nodes = 40;
+    d.scheme = statlin::Scheme::trapezoidal_hold;
+    r.guess = statlin::guess_from_direct(statlin::solve_collocation(r.problem.ocp, d));
+    return r;
+  }();
+  return c;
+}
+
+void SaturatedShooting(benchmark::State& state, bool jacobian) {
+  const SaturatedStart& c = saturated_start();
+  statlin::ShootingOptions o;
+  o.arcs = 20;
+  o.branch_switching = state.range(0) != 0;
+  statlin::ShootingFunction S(c.problem.ocp, o);
+  S.set_control_guess(c.guess.s, c.guess.u);
+  const Eigen::VectorXd x =
+      S.unknowns(c.guess.costate0, c.guess.tf, c.guess.s, c.guess.z, c.guess.costate);
+  S.set_typical_magnitudes(x);
+  Eigen::VectorXd F;
+  Eigen::MatrixXd J;
+  for (auto _ : state) {
+    if (jacobian)
+      S.evaluate(x, F, J);
+    else
+      S.evaluate(x, F);
+  }
+  state.counters["switches"] = static_cast<double>(S.last_switch_times().size());
+  state.counters["cvodes_steps"] = static_cast<double>(S.last_steps());
+}
+
+void SaturatedShootingFunction(benchmark::State& state) {
+  SaturatedShooting(state, false);
+}
+void SaturatedShootingJacobian(benchmark::State& state) {
+  SaturatedShooting(state, true);
+}
+
+BENCHMARK(SaturatedShootingFunction)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(2);
+BENCHMARK(SaturatedShootingJacobian)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(2);
 BENCHMARK(ShootingFunctionEvaluation)->Unit(benchmark::kMillisecond);
 BENCHMARK(ShootingJacobianBySensitivities)->Unit(benchmark::kMillisecond);
 BENCHMARK(ShootingJacobianByDifferences)->Unit(benchmark::kMillisecond);
