@@ -3,6 +3,7 @@
 // a start from a direct solution.json, and bad input.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -47,6 +48,31 @@ TEST(CliIndirect, StartsFromADirectSolutionFile) {
   EXPECT_EQ(j.at("indirect").at("initialisation"), dir / "dir/solution.json");
   EXPECT_EQ(j.at("indirect").at("arcs"), 3);
   EXPECT_NEAR(j.at("cost").at("total").get<double>(), 6.0, 1e-8);
+}
+
+// Problem 7 (eps = 0.02) from data/p7_direct_75652.json, a 150-node direct
+// minimum whose controls satisfy the maximum condition (README): the shooting
+// with the switches between maxima of H as events converges (about 70 s on 2
+// cores), and the extremal agrees with the direct solution it started from.
+TEST(CliIndirect, SaturatedProblemConvergesFromADirectMinimumThatIsAnExtremal) {
+  st::TempDir dir;
+  const std::string init = std::string(STATLIN_SOURCE_DIR) + "/data/p7_direct_75652.json";
+  const auto direct = read_json(init);
+  const auto r =
+      st::run_statlin({"solve", "powered_descent_saturated", "--method", "indirect", "--arcs", "20",
+                       "--init", init, "--max-wall", "900", "--out", dir / "ind"},
+                      dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = read_json(dir / "ind/solution.json");
+  const auto& ind = j.at("indirect");
+  EXPECT_TRUE(j.at("converged").get<bool>());
+  EXPECT_LE(ind.at("scaled_residual").get<double>(), 1e-10);
+  EXPECT_FALSE(ind.at("switch_times").empty());
+  EXPECT_LE(ind.at("maximum_condition").at("worst_gap").get<double>(), 0.0);
+  const double cost = j.at("cost").at("total").get<double>();
+  const double direct_cost = direct.at("cost").at("total").get<double>();
+  EXPECT_LT(std::abs(cost - direct_cost), 1e-3 * direct_cost) << cost << " vs " << direct_cost;
+  EXPECT_NEAR(j.at("tf").get<double>(), direct.at("tf").get<double>(), 0.05);
 }
 
 TEST(CliIndirect, BadArcsIsExitCode2) {
