@@ -109,8 +109,8 @@ struct FlowCallback {
   double gap(const double* Y) {
     control_at(Y);
     const int nz = ny / 2;
-    const double H = h->value(Y, Y + nz, u.data(), *d);
-    h->flow(Y, u.data(), flow_current.data(), *d);
+    h->flow(Y, u.data(), flow_current.data(), *d);  // leaves H~ in d->H
+    const double H = d->H;
     const std::size_t restarts = candidates.size() - 1;
     best_candidate = -1;
     double best = -std::numeric_limits<double>::infinity();
@@ -138,7 +138,7 @@ struct FlowCallback {
       };
       cj.valid = (cj.valid && distinct_from(true)) || distinct_from(false);
       if (!cj.valid) continue;
-      const double Hj = h->value(Y, Y + nz, cj.u.data(), dj);
+      const double Hj = dj.H;  // from the flow at cj.u in distinct_from
       if (std::isfinite(Hj) && Hj > best) {
         best = Hj;
         best_candidate = static_cast<int>(j);
@@ -250,17 +250,14 @@ int branch_gap(realtype s, N_Vector y, realtype* g, void* user) {
 // current one at the event (the current branch was replaced inside the step,
 // where it ended at a fold: FlowCallback::control_at).
 bool switch_branch(FlowCallback& c, double s, const double* Y, Eigen::MatrixXd& sens) {
+  // gap() leaves the gradients of H~ at both maxima in c.d and in dB.
   const double g = c.gap(Y);
-  const int nz = c.ny / 2;
-  if (c.best_candidate < 0 || g > 1e-8 * (1.0 + std::abs(c.h->value(Y, Y + nz, c.u.data(), *c.d))))
-    return false;
+  if (c.best_candidate < 0 || g > 1e-8 * (1.0 + std::abs(c.d->H))) return false;
   HamiltonianData& dB = (*c.candidate_data)[c.best_candidate];
   const Eigen::VectorXd uB = c.candidates[c.best_candidate].u;
   Eigen::VectorXd gradA(c.ny), fA(c.ny), gradB(c.ny), fB(c.ny);
-  c.h->gradient(Y, Y + nz, c.u.data(), *c.d);
   gradA << c.d->Hz, c.d->F;
   fA << c.tf * c.d->F, -c.tf * c.d->Hz;
-  c.h->gradient(Y, Y + nz, uB.data(), dB);
   gradB << dB.Hz, dB.F;
   fB << c.tf * dB.F, -c.tf * dB.Hz;
   const Eigen::VectorXd dg = gradA - gradB;
