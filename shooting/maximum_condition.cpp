@@ -126,6 +126,7 @@ PontryaginCheck check_pontryagin(const Hamiltonian& h, const Extremal& e, int sa
       h.maximise(z, lambda, ustar.data(), d);
       n.ascent_gain = h.value_without_barrier(z, lambda, ustar.data(), d) - n.H;
       n.ascent_step = (ustar - u).cwiseAbs().maxCoeff();
+      n.ascent_u = ustar;
       if (n.ascent_gain > r.worst_ascent_gain) {
         r.worst_ascent_gain = n.ascent_gain;
         r.worst_ascent_gain_t = n.t;

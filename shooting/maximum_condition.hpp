@@ -45,6 +45,8 @@ struct PontryaginNode {
   // and how far it moves u (inf-norm); NaN with `ascent_error` when it fails.
   double ascent_gain = std::nan(""), ascent_step = std::nan("");
   std::string ascent_error;
+  // Where it succeeds, the maximiser it reached (the solver's form of u).
+  Eigen::VectorXd ascent_u;
   // max H(v) - H(u) over sampled admissible controls v (those that satisfy
   // the path constraints at z, for problems that have them).
   double sampled_gap = -1e300;

@@ -119,4 +119,54 @@ TEST(CliPmp, ChecksADirectSolutionNodeByNode) {
   EXPECT_FALSE(std::filesystem::exists(dir / "bad"));
 }
 
+// `statlin pmp --improve` on Problem 7's 40-node direct minimum from the
+// config's guess (a weak minimum: the maximisation of H gains over 100 at
+// most nodes, README): the controls replaced by the maximiser where it gains
+// more than 1 start a direct solve that reaches a lower minimum, nearer an
+// extremal (smaller gains). The file itself is marked as a start, not a
+// solution.
+TEST(CliPmp, ImproveReplacesControlsThatDoNotMaximiseH) {
+  st::TempDir dir;
+  auto r = st::run_statlin(
+      {"solve", "powered_descent_saturated", "--nodes", "40", "--out", dir / "d"}, dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = st::run_statlin(
+      {"pmp", dir / "d/solution.json", "--out", dir / "p", "--improve", dir / "start.json"}, dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto before = read_json(dir / "p/pmp.json");
+  const auto start = read_json(dir / "start.json");
+  EXPECT_FALSE(start.at("converged").get<bool>());
+  const auto& replaced = start.at("improvement").at("replaced_nodes");
+  ASSERT_FALSE(replaced.empty());
+  EXPECT_EQ(before.at("improved_nodes").get<std::size_t>(), replaced.size());
+  for (const auto& n : replaced) EXPECT_GT(n.at("gain").get<double>(), 1.0);
+  // Replaced nodes differ from the source, the others are copied.
+  const auto source = read_json(dir / "d/solution.json");
+  int differing = 0;
+  for (std::size_t k = 0; k < source.at("u").size(); ++k)
+    if (source["u"][k] != start["u"][k]) ++differing;
+  EXPECT_EQ(differing, static_cast<int>(replaced.size()));
+
+  r = st::run_statlin({"solve", "powered_descent_saturated", "--nodes", "40", "--init",
+                       dir / "start.json", "--out", dir / "d2"},
+                      dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto improved = read_json(dir / "d2/solution.json");
+  ASSERT_TRUE(improved.at("converged").get<bool>());
+  const double c0 = source.at("cost").at("total").get<double>();
+  const double c1 = improved.at("cost").at("total").get<double>();
+  EXPECT_LT(c1, c0 * (1.0 - 1e-2)) << c1 << " vs " << c0;
+  r = st::run_statlin({"pmp", dir / "d2/solution.json", "--out", dir / "p2"}, dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_LT(read_json(dir / "p2/pmp.json").at("worst_ascent_gain").get<double>(),
+            before.at("worst_ascent_gain").get<double>());
+
+  const auto bad = st::run_statlin({"pmp", dir / "d/solution.json", "--out", dir / "p3",
+                                    "--improve", dir / "x.json", "--improve-gain", "-1"},
+                                   dir);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--improve-gain"), std::string::npos) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.json"));
+}
+
 }  // namespace

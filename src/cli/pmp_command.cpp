@@ -4,6 +4,7 @@
 // from it), node by node.
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -12,6 +13,7 @@
 #include "core/errors.hpp"
 #include "direct/solution_output.hpp"
 #include "io/atomic_file.hpp"
+#include "io/outputs.hpp"
 #include "registry.hpp"
 #include "shooting/maximum_condition.hpp"
 
@@ -35,13 +37,56 @@ nlohmann::json number(double x) {
   return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json();
 }
 
+// The stored solution with its controls replaced, at the nodes where the
+// maximisation gained more than `min_gain`, by the maximiser it reached: a
+// start for `solve --init` that satisfies the maximum condition there (a
+// direct method's weak minimum is stationary node by node, but a needle
+// variation towards another maximum of H lowers its cost). The states are not
+// re-integrated, so the file is not a solution: `converged` is false and the
+// indirect block, whose unknowns no longer belong to it, is dropped.
+struct Improvement {
+  nlohmann::json file;
+  int replaced = 0;
+  double largest_gain = 0.0;
+};
+
+Improvement improved_solution(const std::string& path, const Ocp& ocp, const Extremal& e,
+                              const PontryaginCheck& r, double min_gain) {
+  std::ifstream in(path);
+  Improvement imp{nlohmann::json::parse(in), 0, 0.0};
+  Eigen::MatrixXd u = e.u;
+  nlohmann::json nodes = nlohmann::json::array();
+  for (std::size_t k = 0; k < r.nodes.size(); ++k) {
+    const PontryaginNode& n = r.nodes[k];
+    if (!(n.ascent_gain > min_gain) || n.ascent_u.size() != ocp.nu()) continue;
+    u.col(static_cast<Eigen::Index>(k)) = n.ascent_u;
+    nodes.push_back({{"t", n.t}, {"gain", n.ascent_gain}});
+    ++imp.replaced;
+    imp.largest_gain = std::max(imp.largest_gain, n.ascent_gain);
+  }
+  const Eigen::MatrixXd exported = ocp.export_controls(e.z, u);
+  for (Eigen::Index k = 0; k < exported.cols(); ++k)
+    imp.file["u"][static_cast<std::size_t>(k)] = to_json_array(exported.col(k));
+  imp.file["converged"] = false;
+  imp.file.erase("indirect");
+  imp.file["improvement"] = {
+      {"source", path},
+      {"min_gain", min_gain},
+      {"replaced_nodes", nodes},
+      {"meaning",
+       "controls replaced by the maximiser of H where it gained more than min_gain; states, "
+       "cost and checks are the source's: an initial guess for solve --init, not a solution"}};
+  return imp;
+}
+
 }  // namespace
 
 Action add_pmp_command(CLI::App& app) {
   struct Args {
-    std::string solution, out;
+    std::string solution, out, improve;
     int samples = 1000;
     unsigned seed = 1;
+    double improve_gain = 1.0;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand(
@@ -50,8 +95,15 @@ Action add_pmp_command(CLI::App& app) {
   cmd->add_option("--samples", a->samples, "admissible controls sampled per node");
   cmd->add_option("--seed", a->seed, "seed of the sampled controls");
   cmd->add_option("--out", a->out, "output directory")->required();
+  cmd->add_option("--improve", a->improve,
+                  "also write this copy of the solution with its controls replaced by the "
+                  "maximiser of H where the maximisation gains more than --improve-gain (a start "
+                  "for solve --init)");
+  cmd->add_option("--improve-gain", a->improve_gain,
+                  "smallest gain of H (its units) at which --improve replaces a node's control");
   return [a] {
     if (a->samples < 0) throw InputError("--samples must not be negative");
+    if (!(a->improve_gain >= 0.0)) throw InputError("--improve-gain must not be negative");
     const StoredSolution stored = read_solution(a->solution);
     if (stored.relaxed)
       throw InputError(a->solution + ": a relaxed solution; check the original problem's instead");
@@ -93,9 +145,16 @@ Action add_pmp_command(CLI::App& app) {
     for (const PontryaginNode& n : r.nodes)
       if (!n.ascent_error.empty()) failures.push_back({{"t", n.t}, {"error", n.ascent_error}});
     j["ascent_errors"] = failures;
+    Improvement imp;
+    if (!a->improve.empty()) {
+      imp = improved_solution(a->solution, ocp, e, r, a->improve_gain);
+      j["improved_file"] = a->improve;
+      j["improved_nodes"] = imp.replaced;
+    }
     ensure_directory(a->out);
     write_file_atomically((std::filesystem::path(a->out) / "pmp.csv").string(), pmp_csv(r));
     write_file_atomically((std::filesystem::path(a->out) / "pmp.json").string(), j.dump(2) + "\n");
+    if (!a->improve.empty()) write_file_atomically(a->improve, imp.file.dump(2) + "\n");
     std::printf("H in [%.6g, %.6g] (spread %.3g of the terms' size %.6g); ", r.H_min, r.H_max,
                 r.H_spread, r.H_scale);
     std::printf(
@@ -103,6 +162,9 @@ Action add_pmp_command(CLI::App& app) {
         "failed at %d, gained up to %.3g (t = %.4g s); worst sampled gap %.3g (t = %.4g s)\n",
         r.lc_violations, M, r.ascent_failures, r.worst_ascent_gain, r.worst_ascent_gain_t,
         r.worst_sampled_gap, r.worst_sampled_gap_t);
+    if (!a->improve.empty())
+      std::printf("%s: controls replaced at %d of %d nodes (gains above %.3g, up to %.3g)\n",
+                  a->improve.c_str(), imp.replaced, M, a->improve_gain, imp.largest_gain);
     return 0;
   };
 }
