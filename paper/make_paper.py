@@ -60,10 +60,11 @@ STATES = ("y", "z", "vy", "vz")
 def settings(reduced):
     if reduced:
         return dict(nodes=20, coarse_nodes=0, ms_intervals=10, mc=200, mc_big=0, paths=20, path_nodes=15,
-                    sigma_to=20.0, path_mc=100, indirect_wall=30, ms_wall=30,
+                    sigma_to=20.0, path_mc=100, indirect_wall=30, feedback_indirect_wall=30, ms_wall=30,
                     alt_nodes=15)
     return dict(nodes=150, coarse_nodes=40, ms_intervals=40, mc=1000, mc_big=100000, paths=100, path_nodes=40,
-                sigma_to=100.0, path_mc=1000, indirect_wall=30, ms_wall=300, alt_nodes=40)
+                sigma_to=100.0, path_mc=1000, indirect_wall=30, feedback_indirect_wall=300, ms_wall=300,
+                alt_nodes=40)
 
 
 def run(args, log):
@@ -159,6 +160,48 @@ def relaxation_escape(key, d, s, direct, solve):
         json.dump(record, f, indent=1)
     return best, record["kept_coarse"]
 
+# The maximum condition (README, "From that minimum the indirect method
+# converges"): the feedback problems' direct minima are weak minima, with
+# nodes where another maximum of H is higher. `statlin pmp --improve` puts the
+# maximiser there; the direct solve from it reaches a lower minimum (Problem 7:
+# 76304.54 -> 75652.36), from which the indirect method converges. Rounds
+# while the cost falls, at most NEEDLE_ROUNDS (a second round on Problem 7
+# goes back up).
+NEEDLE_ROUNDS = 2
+
+
+def needle_step(key, d, s, direct, solve, run_pmp):
+    record = {"start_cost": direct["cost"]["total"], "start_tf": direct["tf"], "rounds": []}
+    best, best_dir = direct, "direct"
+    for i in range(1, NEEDLE_ROUNDS + 1):
+        suffix = "" if i == 1 else "-%d" % i
+        start = os.path.join(d, "needle-start%s.json" % suffix)
+        if run_pmp(os.path.join(d, best_dir, "solution.json"), "needle-pmp" + suffix,
+                   ["--improve", start]) != 0:
+            break
+        replaced = load(start)["improvement"]["replaced_nodes"]
+        r = {"from": best_dir, "replaced": len(replaced),
+             "largest_gain": max([n["gain"] for n in replaced], default=0.0)}
+        record["rounds"].append(r)
+        if not replaced:
+            break
+        sol = solve("direct", ["--nodes", s["nodes"], "--init", start], "needle" + suffix)
+        if not (sol and sol["converged"]):
+            break
+        r.update(cost=sol["cost"]["total"], tf=sol["tf"])
+        if sol["cost"]["total"] >= best["cost"]["total"]:
+            break
+        best, best_dir = sol, "needle" + suffix
+    record["kept"] = best_dir
+    if best is not direct:
+        shutil.rmtree(os.path.join(d, "direct-before-needle"), ignore_errors=True)
+        shutil.move(os.path.join(d, "direct"), os.path.join(d, "direct-before-needle"))
+        shutil.copytree(os.path.join(d, best_dir), os.path.join(d, "direct"))
+    with open(os.path.join(d, "needle.json"), "w") as f:
+        json.dump(record, f, indent=1)
+    return best
+
+
 def problem_pipeline(key, problem, out, s, log):
     d = os.path.join(out, "runs", key)
     os.makedirs(d, exist_ok=True)
@@ -172,6 +215,11 @@ def problem_pipeline(key, problem, out, s, log):
         path = os.path.join(d, sub, "solution.json")
         return load(path) if os.path.exists(path) else None
 
+    def run_pmp(solution, sub, extra=()):
+        code, wall = run(["pmp", solution, "--out", os.path.join(d, sub)] + list(extra), log)
+        times.append((key, "direct", "pmp " + sub, wall))
+        return code
+
     # Mesh refinement: a solve on a coarse grid initialises the paper's grid.
     # Cold at 150 nodes IPOPT found worse local minima of the feedback problems
     # (with node-wise controls, Problem 8: cost 7.48e4 after 2074 iterations,
@@ -184,6 +232,7 @@ def problem_pipeline(key, problem, out, s, log):
     kept_coarse = "direct-coarse"
     if coarse and direct and direct["converged"]:
         direct, kept_coarse = relaxation_escape(key, d, s, direct, solve)
+        direct = needle_step(key, d, s, direct, solve, run_pmp)
     methods = [("direct", direct, "direct")]
     # Multiple shooting: on the open-loop problem with L-BFGS from the paper-grid
     # solution; on the feedback problems L-BFGS did not converge in 400 iterations,
@@ -203,11 +252,11 @@ def problem_pipeline(key, problem, out, s, log):
         methods.append(("indirect", solve("indirect", init + ["--max-wall", s["indirect_wall"]],
                                           "indirect"), "indirect"))
     elif coarse:
-        # On the feedback problems the indirect method fails (README: H_uu not
-        # negative definite at the direct solution's costates); its row says so.
+        # From the minimum the needle step reaches, Problem 7 converges (about
+        # 80 s); Problem 8 stops at a fold of the maximum it follows (README).
         methods.append(("indirect", solve("indirect", init + ["--arcs", 20, "--max-wall",
-                                                              s["indirect_wall"]], "indirect"),
-                        "indirect"))
+                                                              s["feedback_indirect_wall"]],
+                                          "indirect"), "indirect"))
     for method, sol, sub in methods:
         row = {"problem": key, "method": method, "converged": bool(sol and sol["converged"])}
         # A solve that did not converge is reported as such, without its last
@@ -244,9 +293,7 @@ def problem_pipeline(key, problem, out, s, log):
     # Pontryagin's conditions on the direct solution and its multiplier
     # estimates: how near an extremal the indirect method starts (report.md).
     if direct and direct["converged"]:
-        code, wall = run(["pmp", os.path.join(d, "direct", "solution.json"), "--out",
-                          os.path.join(d, "direct-pmp")], log)
-        times.append((key, "direct", "pmp", wall))
+        run_pmp(os.path.join(d, "direct", "solution.json"), "direct-pmp")
     # The paper's figures from the direct solution (the paper's method).
     if direct and direct["converged"] and key in FIGURE:
         fig = os.path.join(out, FIGURE[key])
@@ -527,6 +574,31 @@ def local_minima_section(out, s):
             "|---|---|---|---|---|---|---|---|---|"] + rows + [""]
 
 
+def needle_section(out):
+    rows = []
+    for key, _, label, _, _ in PROBLEMS:
+        path = os.path.join(out, "runs", key, "needle.json")
+        if not os.path.exists(path):
+            continue
+        e = load(path)
+        for i, r in enumerate(e["rounds"]):
+            rows.append("| %s | %d | %s | %d | %s | %s | %s | %s |" % (
+                label, i + 1, r["from"], r["replaced"], fmt(r["largest_gain"], 3),
+                fmt(r.get("cost"), 7), fmt(r.get("tf"), 6), e["kept"] if i == 0 else ""))
+    if not rows:
+        return []
+    return ["## The maximum condition: a needle step between direct solves", "",
+            "A direct minimum is stationary node by node, but where another maximum of H is "
+            "higher a needle variation lowers the cost. `statlin pmp SOLUTION --improve FILE` "
+            "replaces the control of each node where the problem's maximisation of H (with "
+            "its restarts) gains more than 1 by the maximiser; the direct solve on the same "
+            "grid starts from FILE. Rounds while the cost falls (at most %d), from the "
+            "solution the relaxation rounds above kept; the lowest is the table's `direct` "
+            "solution, and the indirect method starts from it." % NEEDLE_ROUNDS, "",
+            "| problem | round | from | nodes replaced | largest gain | cost after | tf after "
+            "(s) | kept |", "|---|---|---|---|---|---|---|---|"] + rows + [""]
+
+
 def pontryagin_section(out):
     """Pontryagin's conditions on each direct solution (`statlin pmp`)."""
     lines = ["## Pontryagin's conditions on the direct solutions", "",
@@ -646,7 +718,7 @@ def write_report(out, s, reduced, table, paths, access, alternatives, wall, time
              "- **Weights** of Problems 7 and 8: Q_scale 1e-3 and gain_penalty 1e8 (printed: 1 "
              "and 1, with which the gains grow without bound).", "",
              "Measured on %d nodes:" % s["alt_nodes"], "", alternatives, ""] + \
-        local_minima_section(out, s) + pontryagin_section(out) + ["## Continuation paths", ""]
+        local_minima_section(out, s) + needle_section(out) + pontryagin_section(out) + ["## Continuation paths", ""]
     for name, p in paths.items():
         steps = p.get("steps", [])
         lines.append("- `%s` on %s: %s, %d steps accepted, %d rejected%s." % (
