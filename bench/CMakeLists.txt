@@ -6,4 +6,5 @@ foreach(src ${STATLIN_BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE statlin_problems statlin_direct statlin_shooting
     statlin_continuation
     benchmark::benchmark statlin_warnings)
+  target_compile_definitions(${name} PRIVATE STATLIN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endforeach()

@@ -1,13 +1,14 @@
-// The indirect method on paper Problem 5 as printed (eps_b = 0.1; Problem 7
-// does not yet solve indirectly, see README, but its shooting function is
-// timed below): one shooting-function
-// evaluation, one Jacobian by CVODES forward sensitivities against one by
-// forward differences of S, and one Newton solve warm-started from a 1%
-// perturbation of the converged unknowns, beside one direct collocation at
-// N = 150 from its usual start, all in the same run. Read ratios, not times.
+// The indirect method against collocation, in the same run: on paper
+// Problem 5 as printed (eps_b = 0.1) one shooting-function evaluation, one
+// Jacobian by CVODES forward sensitivities against one by forward differences
+// of S, and one Newton solve warm-started from a 1% perturbation of the
+// converged unknowns, beside one direct collocation at N = 150 from its usual
+// start; on Problem 7 the same solve against collocation, and its shooting
+// function with and without the switches as events. Read ratios, not times.
 #include <benchmark/benchmark.h>
 
 #include "direct/collocation.hpp"
+#include "direct/solution_output.hpp"
 #include "registry.hpp"
 #include "shooting/indirect_solver.hpp"
 
@@ -141,6 +142,91 @@ void SaturatedShootingJacobian(benchmark::State& state) {
   SaturatedShooting(state, true);
 }
 
+// Problem 7 (eps = 0.02), the comparison: the indirect method (20
+// arcs) converged once from data/p7_direct_75652.json (about 70 s, outside
+// the timing), then solved from its unknowns times 1.01 (interior states and
+// costates included) with the extremal's controls as the maximisation's warm
+// starts; against collocation on 150 held-trapezoid nodes from the config's
+// guess (the usual start of `solve`), and from a 40-node solve as `make
+// paper` starts it (both solves timed).
+struct SaturatedConverged {
+  statlin::ProblemInstance problem;
+  statlin::IndirectOptions options;
+  statlin::IndirectSolution solution;
+};
+
+const SaturatedConverged& saturated_converged() {
+  static const SaturatedConverged c = [] {
+    SaturatedConverged r{statlin::load_problem("powered_descent_saturated", {}), {}, {}};
+    const statlin::StoredSolution stored =
+        statlin::read_solution(std::string(STATLIN_SOURCE_DIR) + "/data/p7_direct_75652.json");
+    statlin::IndirectGuess g;
+    g.costate0 = stored.costate0;
+    g.tf = stored.tf;
+    g.s = stored.guess.s;
+    g.z = stored.guess.z;
+    g.costate = stored.costate;
+    g.u = r.problem.ocp->import_controls(stored.guess.z, stored.guess.u);
+    r.options.shooting.arcs = 20;
+    r.solution = statlin::solve_indirect(r.problem.ocp, g, r.options);
+    return r;
+  }();
+  return c;
+}
+
+void SaturatedIndirectWarmStartOnePercent(benchmark::State& state) {
+  const SaturatedConverged& c = saturated_converged();
+  statlin::IndirectGuess g;
+  g.unknowns = 1.01 * c.solution.unknowns;
+  g.costate0 = 1.01 * c.solution.costate0;
+  g.tf = 1.01 * c.solution.tf;
+  g.s = c.solution.extremal.s;
+  g.z = c.solution.extremal.z;
+  g.costate = c.solution.extremal.costate;
+  g.u = c.solution.extremal.u;
+  bool ok = false;
+  int iterations = 0;
+  for (auto _ : state) {
+    const auto sol = statlin::solve_indirect(c.problem.ocp, g, c.options);
+    ok = sol.summary.converged;
+    iterations = sol.summary.iterations;
+  }
+  state.counters["start_converged"] = c.solution.summary.converged;
+  state.counters["converged"] = ok;
+  state.counters["newton_iterations"] = iterations;
+}
+
+void SaturatedDirectCollocation150(benchmark::State& state) {
+  const auto problem = statlin::load_problem("powered_descent_saturated", {});
+  statlin::DirectOptions d;
+  d.scheme = statlin::Scheme::trapezoidal_hold;
+  int iterations = 0;
+  bool ok = false;
+  for (auto _ : state) {
+    statlin::DirectSolution sol;
+    if (state.range(0) == 0) {
+      d.nodes = 150;
+      sol = statlin::solve_collocation(problem.ocp, d);
+    } else {
+      d.nodes = 40;
+      const statlin::DirectSolution coarse = statlin::solve_collocation(problem.ocp, d);
+      d.nodes = 150;
+      const statlin::InitialGuess start = statlin::initial_guess_from(coarse);
+      sol = statlin::solve_collocation(problem.ocp, d, &start);
+    }
+    iterations = sol.summary.iterations;
+    ok = sol.summary.converged;
+  }
+  state.counters["converged"] = ok;
+  state.counters["ipopt_iterations"] = iterations;
+}
+
+BENCHMARK(SaturatedIndirectWarmStartOnePercent)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(SaturatedDirectCollocation150)
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 BENCHMARK(SaturatedShootingFunction)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(2);
 BENCHMARK(SaturatedShootingJacobian)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(2);
 BENCHMARK(ShootingFunctionEvaluation)->Unit(benchmark::kMillisecond);

@@ -166,7 +166,7 @@ def relaxation_escape(key, d, s, direct, solve):
 # maximiser there; the direct solve from it reaches a lower minimum (Problem 7:
 # 76304.54 -> 75652.36), from which the indirect method converges. Rounds
 # while the cost falls, at most NEEDLE_ROUNDS (a second round on Problem 7
-# goes back up).
+# goes back up; Problem 8 returns to the same minimum).
 NEEDLE_ROUNDS = 2
 
 
@@ -189,7 +189,8 @@ def needle_step(key, d, s, direct, solve, run_pmp):
         if not (sol and sol["converged"]):
             break
         r.update(cost=sol["cost"]["total"], tf=sol["tf"])
-        if sol["cost"]["total"] >= best["cost"]["total"]:
+        # A return to the same minimum differs by rounding only: not a gain.
+        if sol["cost"]["total"] >= best["cost"]["total"] - 1e-7 * abs(best["cost"]["total"]):
             break
         best, best_dir = sol, "needle" + suffix
     record["kept"] = best_dir
@@ -450,20 +451,24 @@ ALTERNATIVES = [  # (problem, label, overrides): each against the shipped defaul
 ]
 
 
-def alternatives_pipeline(out, s, log):
+def alternative_solve(k, out, s):
+    """One reading of ALTERNATIVES on its own (a job of the pool, with its own log)."""
+    problem, _, overrides = ALTERNATIVES[k]
     d = os.path.join(out, "runs", "alternatives")
     os.makedirs(d, exist_ok=True)
+    args = ["solve", problem, "--nodes", s["alt_nodes"], "--max-iter", 1500]
+    for o in overrides:
+        args += ["--set", o]
+    run(args + ["--out", os.path.join(d, "alt%d" % k)], os.path.join(d, "alt%d.log" % k))
+
+
+def alternatives_table(out):
+    d = os.path.join(out, "runs", "alternatives")
     rows = ["| problem | reading | converged | tf (s) | final std y, z, vy, vz (SL) | cost | "
             "re-integration: final mean gap in y, z (m) |",
             "|---|---|---|---|---|---|---|"]
-    data = []
     for k, (problem, label, overrides) in enumerate(ALTERNATIVES):
-        sd = os.path.join(d, "alt%d" % k)
-        args = ["solve", problem, "--nodes", s["alt_nodes"], "--max-iter", 1500]
-        for o in overrides:
-            args += ["--set", o]
-        code, _ = run(args + ["--out", sd], log)
-        p = os.path.join(sd, "solution.json")
+        p = os.path.join(d, "alt%d" % k, "solution.json")
         sol = load(p) if os.path.exists(p) else None
         ok = bool(sol and sol["converged"])
         std = ", ".join(fmt(x, 3) for x in sol["final_std"][:4]) if sol else "-"
@@ -474,12 +479,10 @@ def alternatives_pipeline(out, s, log):
             problem.replace("powered_descent_", ""), label, "yes" if ok else "no",
             fmt(sol["tf"]) if ok else "-", std if ok else "-",
             fmt(sol["cost"]["total"]) if ok else "-", gap))
-        data.append({"problem": problem, "label": label, "converged": ok,
-                     "tf": sol["tf"] if sol else None})
     text = "\n".join(rows) + "\n"
     with open(os.path.join(out, "alternatives.md"), "w") as f:
         f.write(text)
-    return text, data
+    return text
 
 
 # ---- the table and the report --------------------------------------------------------
@@ -796,21 +799,24 @@ def main():
     log = os.path.join(a.out, "statlin.log")
     rows, times = [], []
     with futures.ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:
-        # The longest first: Problem 8's collocation, then Problem 7's.
+        # The longest first (Problems 8 and 7, about 330 s each on this machine),
+        # then the shorter pipelines and the alternatives' single solves, which
+        # fill the gaps: each job is one thread waiting on one statlin process.
         order = ["chance", "saturated", "open_loop", "open_loop_uz_free"]
         jobs = {k: pool.submit(problem_pipeline, k, p, a.out, s,
                                os.path.join(a.out, "statlin-%s.log" % k))
                 for k, p, *_ in sorted(PROBLEMS, key=lambda x: order.index(x[0]))}
         paths_job = pool.submit(paths_pipeline, a.out, s, os.path.join(a.out, "statlin-paths.log"))
-        alt_job = pool.submit(alternatives_pipeline, a.out, s,
-                              os.path.join(a.out, "statlin-alternatives.log"))
+        alt_jobs = [pool.submit(alternative_solve, k, a.out, s) for k in range(len(ALTERNATIVES))]
         for k, *_ in PROBLEMS:
             r, t = jobs[k].result()
             rows += r
             times += t
         paths, t = paths_job.result()
         times += t
-        alternatives, _ = alt_job.result()
+        for j in alt_jobs:
+            j.result()
+    alternatives = alternatives_table(a.out)
     access, _ = accessibility_table(a.out, a.reduced, log)
     table = write_table(a.out, rows)
     with open(os.path.join(a.out, "paths.json"), "w") as f:

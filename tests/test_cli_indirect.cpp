@@ -53,7 +53,8 @@ TEST(CliIndirect, StartsFromADirectSolutionFile) {
 // Problem 7 (eps = 0.02) from data/p7_direct_75652.json, a 150-node direct
 // minimum whose controls satisfy the maximum condition (README): the shooting
 // with the switches between maxima of H as events converges (about 70 s on 2
-// cores), and the extremal agrees with the direct solution it started from.
+// cores), the extremal agrees with the direct solution it started from, and
+// collocation on 300 nodes from the extremal agrees with it.
 TEST(CliIndirect, SaturatedProblemConvergesFromADirectMinimumThatIsAnExtremal) {
   st::TempDir dir;
   const std::string init = std::string(STATLIN_SOURCE_DIR) + "/data/p7_direct_75652.json";
@@ -73,6 +74,20 @@ TEST(CliIndirect, SaturatedProblemConvergesFromADirectMinimumThatIsAnExtremal) {
   const double direct_cost = direct.at("cost").at("total").get<double>();
   EXPECT_LT(std::abs(cost - direct_cost), 1e-3 * direct_cost) << cost << " vs " << direct_cost;
   EXPECT_NEAR(j.at("tf").get<double>(), direct.at("tf").get<double>(), 0.05);
+
+  // Collocation at 300 nodes started from the extremal keeps its switches and
+  // agrees with it within its discretisation error (README: 2.4 of 75642, 3.2e-5,
+  // and 9e-4 s; the refinement 300 -> 600 -> 1200 on that branch converges to
+  // the extremal's cost within 0.4).
+  const auto r300 = st::run_statlin({"solve", "powered_descent_saturated", "--nodes", "300",
+                                     "--init", dir / "ind/solution.json", "--out", dir / "d300"},
+                                    dir);
+  ASSERT_EQ(r300.code, 0) << r300.err;
+  const auto d300 = read_json(dir / "d300/solution.json");
+  ASSERT_TRUE(d300.at("converged").get<bool>());
+  const double cost300 = d300.at("cost").at("total").get<double>();
+  EXPECT_LT(std::abs(cost300 - cost), 5e-5 * cost) << cost300 << " vs " << cost;
+  EXPECT_NEAR(d300.at("tf").get<double>(), j.at("tf").get<double>(), 2e-3);
 }
 
 TEST(CliIndirect, BadArcsIsExitCode2) {
