@@ -54,12 +54,18 @@ double relative_distance(const Eigen::VectorXd& y, const Eigen::VectorXd& predic
   return ((y - prediction).cwiseAbs().array() / reference.cwiseAbs().array().max(floor)).maxCoeff();
 }
 
+constexpr int kCorrectorIterations = 20;
+
 IndirectOptions corrector_options(const IndirectOptions& options) {
   // Inside a path a correction that does not converge quickly is a step too
   // long: shorten it rather than search with the minimiser.
+  // Problem 7's corrector converges in 1-3 iterations where the step is
+  // right (Problem 5's eps_b path in up to 16); a step it could not correct
+  // ran 50 iterations of about 10 s each.
   IndirectOptions o = options;
   o.newton.nlopt_fallback = false;
   o.newton.restarts = std::min(o.newton.restarts, 1);
+  o.newton.max_iterations = std::min(o.newton.max_iterations, kCorrectorIterations);
   return o;
 }
 
