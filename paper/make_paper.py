@@ -64,7 +64,7 @@ def settings(reduced):
                     alt_nodes=15)
     return dict(nodes=150, coarse_nodes=40, ms_intervals=40, mc=1000, mc_big=100000, paths=100, path_nodes=40,
                 sigma_to=100.0, path_mc=1000, indirect_wall=30, feedback_indirect_wall=300, ms_wall=300,
-                alt_nodes=40)
+                alt_nodes=40, mc_threads=2)
 
 
 def run(args, log):
@@ -280,6 +280,10 @@ def problem_pipeline(key, problem, out, s, log):
                         "--out", mcd]
                 if paths:
                     args += ["--paths", paths]
+                if label == "mc100k":
+                    # Two threads give the same samples (seeded per sample) and use
+                    # the core the other pipeline leaves idle near the end.
+                    args += ["--threads", s["mc_threads"]]
                 code, wall = run(args, log)
                 times.append((key, method, label, wall))
                 if code == 0:
