@@ -384,6 +384,53 @@ TEST(ContinueCommand, WritesThePathAndResumesAnInterruptedOne) {
   EXPECT_NEAR(whole.rows.back()[4], end[4], 1e-10);
 }
 
+// Problem 7's eps by the indirect method (README; the full path is
+// paper/p7_eps_indirect.py): one step from the extremal at eps = 0.02
+// (data/p7_extremal_eps002.json) to 0.018, checked by collocation on 300
+// nodes started from the new extremal. About 100 s on 2 cores.
+TEST(ContinueCommand, Problem7EpsByTheIndirectMethodAgreesWithCollocation) {
+  const st::TempDir tmp;
+  const std::string dir = tmp / "path";
+  const std::string init = std::string(STATLIN_SOURCE_DIR) + "/data/p7_extremal_eps002.json";
+  auto r = st::run_statlin({"continue", "powered_descent_saturated", "--param", "eps", "--from",
+                            "0.02", "--to", "0.018", "--method", "indirect", "--arcs", "20",
+                            "--init", init, "--first-step", "0.002", "--out", dir},
+                           tmp);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const CsvTable path = read_csv(dir + "/path.csv", true);
+  ASSERT_GE(path.rows.size(), 2u);
+  const auto col = [&](const char* name) {
+    for (std::size_t i = 0; i < path.header.size(); ++i)
+      if (path.header[i] == name) return i;
+    ADD_FAILURE() << "no column " << name;
+    return std::size_t{0};
+  };
+  const auto& first = path.rows.front();
+  const auto& last = path.rows.back();
+  EXPECT_EQ(last[col("value")], 0.018);
+  EXPECT_EQ(last[col("accepted")], 1.0);
+  EXPECT_EQ(last[col("converged")], 1.0);
+  // Less smoothing of the saturation, a cheaper plan (the study: 75641.77 at
+  // 0.02, 75263.75 at 0.018).
+  EXPECT_LT(last[col("cost")], first[col("cost")]);
+
+  const std::string step =
+      dir + "/step-" + std::to_string(static_cast<int>(last[col("step")])) + "/solution.json";
+  const auto ind = nlohmann::json::parse(st::read_text(step));
+  EXPECT_TRUE(ind.at("converged").get<bool>());
+  EXPECT_FALSE(ind.at("indirect").at("switch_times").empty());
+  r = st::run_statlin({"solve", "powered_descent_saturated", "--set", "eps=0.018", "--nodes", "300",
+                       "--init", step, "--out", tmp / "d300"},
+                      tmp);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto d = nlohmann::json::parse(st::read_text(tmp / "d300/solution.json"));
+  ASSERT_TRUE(d.at("converged").get<bool>());
+  const double c_ind = ind.at("cost").at("total").get<double>();
+  const double c_dir = d.at("cost").at("total").get<double>();
+  EXPECT_LT(std::abs(c_dir - c_ind), 5e-5 * c_ind) << c_dir << " vs " << c_ind;
+  EXPECT_NEAR(d.at("tf").get<double>(), ind.at("tf").get<double>(), 2e-3);
+}
+
 TEST(ContinueCommand, RejectsBadInputWithExitCode2) {
   const st::TempDir tmp;
   const std::string dir = tmp / "bad";
