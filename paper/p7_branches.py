@@ -18,9 +18,10 @@ import csv
 import json
 import math
 import os
-import subprocess
 import sys
 import time
+
+from study_io import run_statlin, write_study
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.environ.get("STATLIN_BIN", os.path.join(ROOT, "build", "bin", "statlin"))
@@ -28,16 +29,8 @@ PROBLEM = "powered_descent_saturated"
 START = os.path.join(ROOT, "data", "p7_direct_75652.json")
 
 
-def statlin(args, log):
-    t0 = time.time()
-    r = subprocess.run([BIN] + [str(a) for a in args], capture_output=True, text=True)
-    with open(log, "a") as f:
-        f.write("$ statlin %s\n%s%s(exit %d, %.2f s)\n\n" % (
-            " ".join(map(str, args)), r.stdout, r.stderr, r.returncode, time.time() - t0))
-    if r.returncode != 0:
-        sys.exit("p7_branches: statlin %s failed (exit %d); see %s" % (
-            " ".join(map(str, args)), r.returncode, log))
-    return time.time() - t0
+def statlin(args, log, allow_failure=False):
+    return run_statlin(BIN, args, log, allow_failure)
 
 
 def load(path):
@@ -68,9 +61,10 @@ def main():
     open(log, "w").close()
     t0 = time.time()
     ind = os.path.join(a.out, "indirect")
-    wall_ind = statlin(["solve", PROBLEM, "--method", "indirect", "--arcs", 20, "--init", START,
-                        "--out", ind], log)
+    _, wall_ind = statlin(["solve", PROBLEM, "--method", "indirect", "--arcs", 20, "--init",
+                           START, "--out", ind], log)
     e = load(os.path.join(ind, "solution.json"))
+
     def run_dir(tag, n):
         return os.path.join(a.out, "%s-%d" % (tag, n))
 
@@ -88,7 +82,7 @@ def main():
     rows = []
     for branch, tag, n, init in plan:
         sub = run_dir(tag, n)
-        wall = statlin(["solve", PROBLEM, "--nodes", n, "--init", init, "--out", sub], log)
+        _, wall = statlin(["solve", PROBLEM, "--nodes", n, "--init", init, "--out", sub], log)
         s = load(os.path.join(sub, "solution.json"))
         if not s["converged"]:
             sys.exit("p7_branches: %s did not converge" % sub)
@@ -128,18 +122,7 @@ def main():
               "moves the control to another maximum of H (step > 0.05), of its gain times the "
               "node's share of the grid: the first-order decrease of the cost a needle "
               "variation onto that maximum gives.", ""]
-    os.makedirs(a.results, exist_ok=True)
-    for name, text in (("p7_branches.md", "\n".join(lines)),
-                       ("p7_branches.csv", None)):
-        path = os.path.join(a.results, name)
-        with open(path + ".tmp", "w") as f:
-            if text is not None:
-                f.write(text)
-            else:
-                w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
-                w.writeheader()
-                w.writerows(rows)
-        os.replace(path + ".tmp", path)
+    write_study(a.results, "p7_branches", lines, rows)
     print("\n".join(lines))
 
 

@@ -18,8 +18,9 @@ import json
 import os
 import shutil
 import subprocess
-import sys
 import time
+
+from study_io import run_statlin, write_study
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.environ.get("STATLIN_BIN", os.path.join(ROOT, "build", "bin", "statlin"))
@@ -28,15 +29,7 @@ PROBLEM = "powered_descent_saturated"
 
 
 def statlin(args, log, allow_failure=False):
-    t0 = time.time()
-    r = subprocess.run([BIN] + [str(a) for a in args], capture_output=True, text=True)
-    with open(log, "a") as f:
-        f.write("$ statlin %s\n%s%s(exit %d, %.2f s)\n\n" % (
-            " ".join(map(str, args)), r.stdout, r.stderr, r.returncode, time.time() - t0))
-    if r.returncode != 0 and not (allow_failure and r.returncode != 2):
-        sys.exit("p7_eps_indirect: statlin %s failed (exit %d); see %s" % (
-            " ".join(map(str, args)), r.returncode, log))
-    return r.returncode, time.time() - t0
+    return run_statlin(BIN, args, log, allow_failure)
 
 
 def load(path):
@@ -151,17 +144,7 @@ def main():
         if rejected:
             lines.append("  Last rejection: `%s`" % rejected[-1][:400])
         lines.append("  ![eps %s](path_eps_indirect_%s.png)" % (leg, leg))
-    os.makedirs(a.results, exist_ok=True)
-    md = os.path.join(a.results, "p7_eps_indirect.md")
-    with open(md + ".tmp", "w") as f:
-        f.write("\n".join(lines) + "\n")
-    os.replace(md + ".tmp", md)
-    out_csv = os.path.join(a.results, "p7_eps_indirect.csv")
-    with open(out_csv + ".tmp", "w") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
-        w.writeheader()
-        w.writerows(rows)
-    os.replace(out_csv + ".tmp", out_csv)
+    write_study(a.results, "p7_eps_indirect", lines, rows)
     print("\n".join(lines))
 
 
