@@ -355,6 +355,14 @@ void Hamiltonian::maximise_smooth(const double* z, const double* lambda, double*
       continue;
     }
     const double H = value(z, lambda, v.data(), d);
+    // Next to a fold the ascent can stop where H_uu, which its last step took
+    // at the previous iterate, is numerically singular at the result (Problem
+    // 7 near eps = 0.038: +3e-5 against -4e8); the flow's Jacobian would then
+    // fail on it. Such a restart is no maximum to choose: the others compete.
+    if (!strict_maximum(z, lambda, v, d)) {
+      if (j == 0) warm_error = "the maximum reached from the warm start fails Legendre-Clebsch";
+      continue;
+    }
     if (best.size() == 0 || H > best_H + 1e-9 * std::max(1.0, std::abs(best_H))) {
       best = v;
       best_H = H;
@@ -371,6 +379,16 @@ void Hamiltonian::maximise_smooth(const double* z, const double* lambda, double*
   d.newton_iterations = best_newton;
   d.chord_iterations = best_chord;
   Eigen::Map<Eigen::VectorXd>(u, nu_) = best;
+}
+
+bool Hamiltonian::strict_maximum(const double* z, const double* lambda, const Eigen::VectorXd& u,
+                                 HamiltonianData& d) const {
+  hessian(z, lambda, u.data(), d);
+  const ProblemData& pd = ocp_->data();
+  for (int i = 0; i < nu_; ++i) d.active[i] = u(i) <= pd.u_lower(i) || u(i) >= pd.u_upper(i);
+  reduced_hessian(d);
+  d.llt.compute(d.Huu);
+  return d.llt.info() == Eigen::Success;
 }
 
 void Hamiltonian::ascend_smooth(const double* z, const double* lambda, double* u,
