@@ -90,6 +90,27 @@ TEST(CliIndirect, SaturatedProblemConvergesFromADirectMinimumThatIsAnExtremal) {
   EXPECT_NEAR(d300.at("tf").get<double>(), j.at("tf").get<double>(), 2e-3);
 }
 
+// From Problem 7's extremal at eps = 0.0351 (data/p7_extremal_eps00351.json,
+// README) at eps = 0.038 the flow of arc 1 meets, near t = 2.07 s, a maximum
+// of H whose H_uu is numerically singular; the maximisation's restarts must
+// not choose it (before f6f020d the residual could not be evaluated at the
+// initial guess). The shooting is stopped by its wall-time limit (it needs
+// 44 iterations, 329 s): what is asserted is that S was evaluated there.
+TEST(CliIndirect, RestartsDoNotChooseASingularMaximum) {
+  st::TempDir dir;
+  const std::string init = std::string(STATLIN_SOURCE_DIR) + "/data/p7_extremal_eps00351.json";
+  const auto r = st::run_statlin(
+      {"solve", "powered_descent_saturated", "--set", "eps=0.038", "--method", "indirect", "--arcs",
+       "20", "--init", init, "--max-wall", "30", "--out", dir / "ind"},
+      dir);
+  ASSERT_TRUE(r.code == 0 || r.code == 1) << r.err;
+  EXPECT_EQ(r.err.find("cannot be evaluated at the initial guess"), std::string::npos) << r.err;
+  const auto j = read_json(dir / "ind/solution.json");
+  const auto& history = j.at("indirect").at("residual_history");
+  ASSERT_FALSE(history.empty()) << r.err;
+  EXPECT_TRUE(std::isfinite(history.front().get<double>()));
+}
+
 TEST(CliIndirect, BadArcsIsExitCode2) {
   st::TempDir dir;
   const auto r = st::run_statlin(
