@@ -359,7 +359,7 @@ void Hamiltonian::maximise_smooth(const double* z, const double* lambda, double*
     // at the previous iterate, is numerically singular at the result (Problem
     // 7 near eps = 0.038: +3e-5 against -4e8); the flow's Jacobian would then
     // fail on it. Such a restart is no maximum to choose: the others compete.
-    if (!strict_maximum(z, lambda, v, d)) {
+    if (!strict_maximum(z, lambda, v.data(), d)) {
       if (j == 0) warm_error = "the maximum reached from the warm start fails Legendre-Clebsch";
       continue;
     }
@@ -381,11 +381,12 @@ void Hamiltonian::maximise_smooth(const double* z, const double* lambda, double*
   Eigen::Map<Eigen::VectorXd>(u, nu_) = best;
 }
 
-bool Hamiltonian::strict_maximum(const double* z, const double* lambda, const Eigen::VectorXd& u,
+bool Hamiltonian::strict_maximum(const double* z, const double* lambda, const double* u,
                                  HamiltonianData& d) const {
-  hessian(z, lambda, u.data(), d);
+  hessian(z, lambda, u, d);
+  // The controls at a box bound (held there by u*, so du*/dY = 0 for them).
   const ProblemData& pd = ocp_->data();
-  for (int i = 0; i < nu_; ++i) d.active[i] = u(i) <= pd.u_lower(i) || u(i) >= pd.u_upper(i);
+  for (int i = 0; i < nu_; ++i) d.active[i] = u[i] <= pd.u_lower(i) || u[i] >= pd.u_upper(i);
   reduced_hessian(d);
   d.llt.compute(d.Huu);
   return d.llt.info() == Eigen::Success;
@@ -584,18 +585,13 @@ void Hamiltonian::flow(const double* Y, const double* u, double* dY, Hamiltonian
 void Hamiltonian::flow_jacobian(const double* Y, const double* u, double* dY, double* J,
                                 double* du_dY, HamiltonianData& d) const {
   const int nz = nz_, nu = nu_, ny = 2 * nz_;
-  hessian(Y, Y + nz, u, d);
+  const bool smooth = max_.kind == ControlMaximisation::Kind::smooth;
+  const bool strict = strict_maximum(Y, Y + nz, u, d);
   for (int i = 0; i < nz; ++i) {
     dY[i] = d.F(i);
     dY[nz + i] = -d.Hz(i);
   }
-  // The controls at a box bound (held there by u*, so du*/dY = 0 for them).
-  const bool smooth = max_.kind == ControlMaximisation::Kind::smooth;
-  const ProblemData& pd = ocp_->data();
-  for (int i = 0; i < nu; ++i) d.active[i] = u[i] <= pd.u_lower(i) || u[i] >= pd.u_upper(i);
-  reduced_hessian(d);
-  d.llt.compute(d.Huu);
-  if (d.llt.info() != Eigen::Success)
+  if (!strict)
     throw ControlMaximisationError(
         "the Legendre-Clebsch condition fails at the control (H_uu is not negative definite, " +
         describe_control_hessian(-d.Huu) + ") at u = " + vector_text(u, nu));

@@ -145,9 +145,9 @@ class Hamiltonian {
   // The Newton ascent from u alone (maximise_smooth adds the restarts).
   void ascend_smooth(const double* z, const double* lambda, double* u, HamiltonianData& d) const;
   // -H~_uu at u (controls at a bound held) has a Cholesky factor: the exact
-  // Legendre-Clebsch test the flow's Jacobian will apply. Overwrites d's
-  // derivatives and d.llt.
-  bool strict_maximum(const double* z, const double* lambda, const Eigen::VectorXd& u,
+  // Legendre-Clebsch test, the one flow_jacobian applies. Leaves the
+  // derivatives at u in d, the active set in d.active and the factor in d.llt.
+  bool strict_maximum(const double* z, const double* lambda, const double* u,
                       HamiltonianData& d) const;
   void maximise_norm_bounded(const double* z, const double* lambda, double* u,
                              HamiltonianData& d) const;
