@@ -33,6 +33,8 @@ import subprocess
 import sys
 import time
 
+from study_io import load, run_statlin
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.environ.get("STATLIN_BIN", os.path.join(ROOT, "build", "bin", "statlin"))
 PY = "/usr/bin/python3"
@@ -68,20 +70,7 @@ def settings(reduced):
 
 
 def run(args, log):
-    t0 = time.time()
-    r = subprocess.run([BIN] + [str(a) for a in args], capture_output=True, text=True)
-    wall = time.time() - t0
-    with open(log, "a") as f:
-        f.write("$ statlin %s\n%s%s(exit %d, %.2f s)\n\n" % (
-            " ".join(map(str, args)), r.stdout, r.stderr, r.returncode, wall))
-    if r.returncode == 2:
-        sys.exit("make_paper: statlin %s: bad input:\n%s" % (" ".join(map(str, args)), r.stderr))
-    return r.returncode, wall
-
-
-def load(path):
-    with open(path) as f:
-        return json.load(f)
+    return run_statlin(BIN, args, log, allow_failure=True)
 
 
 def fmt(x, digits=4):
@@ -127,6 +116,14 @@ def escape_round(d, s, start, solve, suffix):
     return r, fine
 
 
+def keep_as_direct(d, best_dir, previous):
+    """The run in d/best_dir becomes the table's d/direct; the one it replaces moves to
+    d/previous."""
+    shutil.rmtree(os.path.join(d, previous), ignore_errors=True)
+    shutil.move(os.path.join(d, "direct"), os.path.join(d, previous))
+    shutil.copytree(os.path.join(d, best_dir), os.path.join(d, "direct"))
+
+
 # Rounds of the escape, each from the best paper-grid solution so far, until one
 # gains less than 1e-4 of the cost (at most ESCAPE_ROUNDS): which local minimum
 # one round reaches depends on rounding-level differences (a change of the AD
@@ -152,9 +149,7 @@ def relaxation_escape(key, d, s, direct, solve):
     # Round 1's figures at the top level, as before (the table of report.md).
     record.update({k: v for k, v in record["rounds"][0].items() if k != "start"})
     if best is not direct:
-        shutil.rmtree(os.path.join(d, "direct-default"), ignore_errors=True)
-        shutil.move(os.path.join(d, "direct"), os.path.join(d, "direct-default"))
-        shutil.copytree(os.path.join(d, best_dir), os.path.join(d, "direct"))
+        keep_as_direct(d, best_dir, "direct-default")
         record["kept_cost"], record["kept_tf"] = best["cost"]["total"], best["tf"]
     with open(os.path.join(d, "escape.json"), "w") as f:
         json.dump(record, f, indent=1)
@@ -195,9 +190,7 @@ def needle_step(key, d, s, direct, solve, run_pmp):
         best, best_dir = sol, "needle" + suffix
     record["kept"] = best_dir
     if best is not direct:
-        shutil.rmtree(os.path.join(d, "direct-before-needle"), ignore_errors=True)
-        shutil.move(os.path.join(d, "direct"), os.path.join(d, "direct-before-needle"))
-        shutil.copytree(os.path.join(d, best_dir), os.path.join(d, "direct"))
+        keep_as_direct(d, best_dir, "direct-before-needle")
     with open(os.path.join(d, "needle.json"), "w") as f:
         json.dump(record, f, indent=1)
     return best

@@ -15,13 +15,12 @@ Writes p7_branches.md and p7_branches.csv into --results (and the runs into --ou
 """
 import argparse
 import csv
-import json
 import math
 import os
 import sys
 import time
 
-from study_io import run_statlin, write_study
+from study_io import load, run_statlin, write_study
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.environ.get("STATLIN_BIN", os.path.join(ROOT, "build", "bin", "statlin"))
@@ -31,11 +30,6 @@ START = os.path.join(ROOT, "data", "p7_direct_75652.json")
 
 def statlin(args, log, allow_failure=False):
     return run_statlin(BIN, args, log, allow_failure)
-
-
-def load(path):
-    with open(path) as f:
-        return json.load(f)
 
 
 def needle_estimate(pmp_csv):

@@ -20,7 +20,7 @@ import shutil
 import subprocess
 import time
 
-from study_io import run_statlin, write_study
+from study_io import load, run_statlin, write_study
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.environ.get("STATLIN_BIN", os.path.join(ROOT, "build", "bin", "statlin"))
@@ -30,11 +30,6 @@ PROBLEM = "powered_descent_saturated"
 
 def statlin(args, log, allow_failure=False):
     return run_statlin(BIN, args, log, allow_failure)
-
-
-def load(path):
-    with open(path) as f:
-        return json.load(f)
 
 
 def main():

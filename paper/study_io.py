@@ -1,6 +1,7 @@
 """What the study scripts beside make_paper.py share: running statlin with a log, and
 writing a study's markdown table and CSV atomically (a temporary name, then rename)."""
 import csv
+import json
 import os
 import subprocess
 import sys
@@ -8,18 +9,27 @@ import time
 
 
 def run_statlin(binary, args, log, allow_failure=False):
-    """Runs `binary args`, appends the command and its output to `log`; exits the
-    script unless it succeeded (or, with allow_failure, failed other than by bad input)."""
+    """Runs `binary args`, appends the command and its output to `log`, returns (exit
+    code, wall s); exits the script on bad input (2), and on any failure unless
+    allow_failure."""
     t0 = time.time()
     r = subprocess.run([binary] + [str(a) for a in args], capture_output=True, text=True)
     wall = time.time() - t0
     with open(log, "a") as f:
         f.write("$ statlin %s\n%s%s(exit %d, %.2f s)\n\n" % (
             " ".join(map(str, args)), r.stdout, r.stderr, r.returncode, wall))
-    if r.returncode != 0 and not (allow_failure and r.returncode != 2):
+    script = os.path.splitext(os.path.basename(sys.argv[0]))[0]
+    if r.returncode == 2:
+        sys.exit("%s: statlin %s: bad input:\n%s" % (script, " ".join(map(str, args)), r.stderr))
+    if r.returncode != 0 and not allow_failure:
         sys.exit("%s: statlin %s failed (exit %d); see %s" % (
-            os.path.basename(sys.argv[0]), " ".join(map(str, args)), r.returncode, log))
+            script, " ".join(map(str, args)), r.returncode, log))
     return r.returncode, wall
+
+
+def load(path):
+    with open(path) as f:
+        return json.load(f)
 
 
 def write_study(results_dir, name, lines, rows):
