@@ -1,6 +1,7 @@
 #include "shooting/shooting_function.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -8,6 +9,7 @@
 #include <functional>
 #include <limits>
 #include <sstream>
+#include <thread>
 #include <utility>
 
 #include "core/errors.hpp"
@@ -61,7 +63,13 @@ struct FlowCallback {
   struct Candidate {
     Eigen::VectorXd u;
     bool valid = false;  // u is a distinct maximum found at a nearby Y (a warm start)
+    // The normalised time of the last ascent from the restart point.
+    double searched_s = -std::numeric_limits<double>::infinity();
   };
+  // A restart that found only the current maximum again is not repeated
+  // before the flow has moved on by this much normalised time
+  // (ShootingOptions::branch_search_interval).
+  double search_interval = 0.0;
   // One per restart offset (started from the current control plus the
   // offset when it has none), and last the maximum left at the last switch
   // (warm only): it may overtake again, and need not be reachable by an offset.
@@ -96,17 +104,26 @@ struct FlowCallback {
   }
   // At the start of an arc: the global maximum over the restarts, whose
   // branch the arc then follows; the other branches are searched afresh.
+  // Nothing is kept from the arc this workspace integrated before (its chord
+  // factorisations): every arc gives the same bits on any thread.
   void start_branch(const double* Y) {
     u_valid = J_valid = false;
+    d->chord_valid = false;
+    if (local)
+      for (HamiltonianData& dj : *candidate_data) dj.chord_valid = false;
     h->maximise(Y, Y + ny / 2, u.data(), *d);
     u_at = Eigen::Map<const Eigen::VectorXd>(Y, ny);
     u_valid = true;
-    for (Candidate& c : candidates) c.valid = false;
+    for (Candidate& c : candidates) forget(c);
+  }
+  static void forget(Candidate& c) {
+    c.valid = false;
+    c.searched_s = -std::numeric_limits<double>::infinity();
   }
   // g = H~(current) - max over the other maxima (a positive constant without
   // any). A candidate whose flow equals the current one (to 1e-7 relative per
   // component) is the current maximum again, e.g. its angle turned by 2 pi.
-  double gap(const double* Y) {
+  double gap(double s, const double* Y) {
     control_at(Y);
     const int nz = ny / 2;
     h->flow(Y, u.data(), flow_current.data(), *d);  // leaves H~ in d->H
@@ -121,6 +138,13 @@ struct FlowCallback {
       auto distinct_from = [&](bool warm) {
         if (!warm) {
           if (left_behind) return false;
+          // The ascent from the restart point costs ~13 Newton steps with the
+          // AD Hessian (Problem 7): most of an evaluation of S when repeated at
+          // every step, though it finds another maximum in ~2% of the
+          // attempts. Root finding inside the last step (s behind the last
+          // search) reuses the answer too.
+          if (s < cj.searched_s + search_interval) return false;
+          cj.searched_s = s;
           h->restart_start(static_cast<int>(j), u, cj.u);
           dj.chord_valid = false;
         }
@@ -239,7 +263,7 @@ int flow_sens_rhs(int Ns, realtype s, N_Vector y, N_Vector, N_Vector* yS, N_Vect
 int branch_gap(realtype s, N_Vector y, realtype* g, void* user) {
   auto& c = *static_cast<FlowCallback*>(user);
   return guarded(c, s, [&] {
-    g[0] = c.gap(N_VGetArrayPointer(y));
+    g[0] = c.gap(s, N_VGetArrayPointer(y));
     return std::isfinite(g[0]) ? 0 : c.recoverable(s, "the branch-switching gap is not finite");
   });
 }
@@ -251,7 +275,7 @@ int branch_gap(realtype s, N_Vector y, realtype* g, void* user) {
 // where it ended at a fold: FlowCallback::control_at).
 bool switch_branch(FlowCallback& c, double s, const double* Y, Eigen::MatrixXd& sens) {
   // gap() leaves the gradients of H~ at both maxima in c.d and in dB.
-  const double g = c.gap(Y);
+  const double g = c.gap(s, Y);
   if (c.best_candidate < 0 || g > 1e-8 * (1.0 + std::abs(c.d->H))) return false;
   HamiltonianData& dB = (*c.candidate_data)[c.best_candidate];
   const Eigen::VectorXd uB = c.candidates[c.best_candidate].u;
@@ -270,7 +294,7 @@ bool switch_branch(FlowCallback& c, double s, const double* Y, Eigen::MatrixXd& 
   const Eigen::LLT<Eigen::MatrixXd> llt_B = dB.chord_llt;
   const std::vector<char> active_B = dB.chord_active;
   const bool valid_B = dB.chord_valid;
-  for (auto& cand : c.candidates) cand.valid = false;
+  for (auto& cand : c.candidates) FlowCallback::forget(cand);
   FlowCallback::Candidate& left = c.candidates.back();
   HamiltonianData& d_left = c.candidate_data->back();
   left.u = c.u;
@@ -369,23 +393,61 @@ ShootingFunction::ShootingFunction(std::shared_ptr<const Ocp> ocp, ShootingOptio
                                                : "lambda_" + cols[i] + "(tf) = -dPhi/d" + cols[i]);
   if (free_tf_) equation_names_.push_back("H(tf) = 0");
 
-  work_ = std::make_unique<Workspace>(*ocp_);
-  FlowCallback& c = work_->callback;
+  if (!(options_.branch_search_interval >= 0.0))
+    throw InputError("the branch search interval must not be negative");
+  if (options_.threads < 1) throw InputError("--threads must be at least 1");
+  const int workspaces = std::min(options_.threads, K_);
+  for (int t = 0; t < workspaces; ++t) work_.push_back(make_workspace());
+}
+
+std::unique_ptr<ShootingFunction::Workspace> ShootingFunction::make_workspace() const {
+  auto w = std::make_unique<Workspace>(*ocp_);
+  FlowCallback& c = w->callback;
   c.h = &hamiltonian_;
-  c.d = &work_->data;
+  c.d = &w->data;
   c.ny = 2 * nz_;
   c.u.resize(nu_);
   c.dY.resize(2 * nz_);
   c.J.resize(2 * nz_, 2 * nz_);
   c.local = options_.branch_switching && hamiltonian_.has_restarts();
+  c.search_interval = options_.branch_search_interval;
   if (c.local) {
     const int restarts = hamiltonian_.restart_count();
-    for (int j = 0; j <= restarts; ++j) work_->candidate_data.emplace_back(*ocp_);
+    for (int j = 0; j <= restarts; ++j) w->candidate_data.emplace_back(*ocp_);
     c.candidates.resize(restarts + 1);
-    c.candidate_data = &work_->candidate_data;
+    c.candidate_data = &w->candidate_data;
     c.flow_current.resize(2 * nz_);
     c.flow_other.resize(2 * nz_);
   }
+  return w;
+}
+
+// Arc k depends only on the unknowns and its own control warm start, so the
+// arcs run on the workspaces' threads in any order and give the same bits. A
+// failure is reported for the first failing arc, as a serial loop would.
+void ShootingFunction::for_each_arc(const std::function<void(int, Workspace&)>& body) {
+  const int T = static_cast<int>(work_.size());
+  if (T == 1) {
+    for (int k = 0; k < K_; ++k) body(k, *work_[0]);
+    return;
+  }
+  std::vector<std::exception_ptr> failed(K_);
+  std::atomic<int> next{0};
+  auto worker = [&](Workspace& w) {
+    for (int k = next++; k < K_; k = next++) {
+      try {
+        body(k, w);
+      } catch (...) {
+        failed[k] = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < T; ++t) pool.emplace_back(worker, std::ref(*work_[t]));
+  worker(*work_[0]);
+  for (auto& th : pool) th.join();
+  for (auto& e : failed)
+    if (e) std::rethrow_exception(e);
 }
 
 ShootingFunction::~ShootingFunction() = default;
@@ -573,16 +635,22 @@ void ShootingFunction::evaluate_impl(const Eigen::VectorXd& x, Eigen::VectorXd& 
   const double T = tf(x);
   if (!(T > 0.0)) throw SolverError("the final time must be positive, got tf = " + format_time(T));
   const int nz = nz_, ny = 2 * nz_;
-  FlowCallback& cb = work_->callback;
-  cb.tf = T;
   S.resize(n_);
   if (J != nullptr) J->setZero(n_, n_);
   Eigen::MatrixXd u_found = u_start_;
-  cb.switch_s.clear();
-  Eigen::VectorXd Y(ny);
-  Y << z0_, x.head(nz);
-  long steps = 0;
-  for (int k = 0; k < K_; ++k) {
+  std::vector<long> steps(K_, 0);
+  std::vector<std::vector<double>> switches(K_);
+  // Each arc writes its own rows of S and J, its column of u_found and its
+  // entries of steps and switches.
+  for_each_arc([&](int k, Workspace& w) {
+    FlowCallback& cb = w.callback;
+    cb.tf = T;
+    cb.switch_s.clear();
+    Eigen::VectorXd Y(ny);
+    if (k == 0)
+      Y << z0_, x.head(nz);
+    else
+      Y = x.segment(node_index(k), ny);
     // Columns of this arc's initial unknowns: lambda(0) for the first arc, Y_k after.
     const int first_col = k == 0 ? 0 : node_index(k);
     const int n_init = k == 0 ? nz : ny;
@@ -617,7 +685,8 @@ void ShootingFunction::evaluate_impl(const Eigen::VectorXd& x, Eigen::VectorXd& 
     request.s0 = s0;
     request.s1 = s1;
     request.outputs = {s1};
-    steps += integrate_arc(options_, work_->context, cb, typical_y_, Y, sens, pbar, request);
+    steps[k] = integrate_arc(options_, w.context, cb, typical_y_, Y, sens, pbar, request);
+    switches[k] = cb.switch_s;
 
     if (k + 1 < K_) {
       // Continuity at node k+1: Y_{k+1}^- - Y_{k+1}.
@@ -629,8 +698,7 @@ void ShootingFunction::evaluate_impl(const Eigen::VectorXd& x, Eigen::VectorXd& 
         if (free_tf_) J->block(row, n_ - 1, ny, 1) = sens.col(n_init);
         J->block(row, next, ny, ny) -= Eigen::MatrixXd::Identity(ny, ny);
       }
-      Y = x.segment(next, ny);
-      continue;
+      return;
     }
 
     // Terminal conditions at the end of the last arc.
@@ -661,7 +729,7 @@ void ShootingFunction::evaluate_impl(const Eigen::VectorXd& x, Eigen::VectorXd& 
       } catch (const ControlMaximisationError& e) {
         throw SolverError("no control maximiser at tf = " + format_time(T) + " s: " + e.what());
       }
-      HamiltonianData& d = work_->data;
+      HamiltonianData& d = w.data;
       S(row + nz) = hamiltonian_.gradient(zf.data(), lf.data(), cb.u.data(), d);
       dT.row(nz).head(nz) = d.Hz.transpose();
       dT.row(nz).tail(nz) = d.F.transpose();
@@ -671,13 +739,16 @@ void ShootingFunction::evaluate_impl(const Eigen::VectorXd& x, Eigen::VectorXd& 
       J->block(row, first_col, rows, n_init).noalias() = dT * sens.leftCols(n_init);
       if (free_tf_) J->block(row, n_ - 1, rows, 1).noalias() = dT * sens.col(n_init);
     }
-  }
+  });
   if (!S.allFinite()) throw SolverError("the shooting function is not finite");
   if (J != nullptr && !J->allFinite()) throw SolverError("the shooting Jacobian is not finite");
   u_start_ = u_found;
-  last_steps_ = steps;
+  last_steps_ = 0;
   last_switch_t_.clear();
-  for (double s : cb.switch_s) last_switch_t_.push_back(s * T);
+  for (int k = 0; k < K_; ++k) {
+    last_steps_ += steps[k];
+    for (double s : switches[k]) last_switch_t_.push_back(s * T);
+  }
 }
 
 void ShootingFunction::set_tolerances(double rtol, double atol) {
@@ -694,7 +765,9 @@ Eigen::VectorXd ShootingFunction::unknowns(const Eigen::VectorXd& costate0, doub
   const double T = free_tf_ ? tf : tf_fixed_;
   if (K_ == 1) return x;
   if (!(T > 0.0)) throw InputError("the final time must be positive");
-  FlowCallback& cb = work_->callback;
+  // Each arc starts where the last ended: serial, on the first workspace.
+  Workspace& w = *work_.front();
+  FlowCallback& cb = w.callback;
   cb.tf = T;
   cb.tf_sensitivity = -1;
   Eigen::VectorXd Y(2 * nz_);
@@ -713,7 +786,7 @@ Eigen::VectorXd ShootingFunction::unknowns(const Eigen::VectorXd& costate0, doub
     request.s0 = node_s(k);
     request.s1 = node_s(k + 1);
     request.outputs = {request.s1};
-    integrate_arc(options_, work_->context, cb, typical_y_, Y, none, {}, request);
+    integrate_arc(options_, w.context, cb, typical_y_, Y, none, {}, request);
     x.segment(node_index(k + 1), 2 * nz_) = Y;
     if (k + 2 < K_) u_start_.col(k + 1) = cb.u;
   }
@@ -746,36 +819,40 @@ Extremal ShootingFunction::extremal(const Eigen::VectorXd& x, int points_per_arc
   if (points_per_arc < 2) throw InputError("an extremal needs at least 2 points per arc");
   const double T = tf(x);
   if (!(T > 0.0)) throw SolverError("the final time must be positive");
-  const int nz = nz_, ny = 2 * nz_;
-  FlowCallback& cb = work_->callback;
-  cb.tf = T;
-  cb.tf_sensitivity = -1;
-  HamiltonianData& d = work_->data;
-  cb.switch_s.clear();
+  const int nz = nz_, ny = 2 * nz_, P = points_per_arc;
   Extremal e;
   e.tf = T;
-  const int M = K_ * points_per_arc;
+  const int M = K_ * P;
+  e.s.assign(M, 0.0);
+  e.arc.assign(M, 0);
   e.z.resize(nz, M);
   e.costate.resize(nz, M);
   e.u.resize(nu_, M);
   e.hamiltonian.resize(M);
-  int col = 0;
-  auto record = [&](int k, double s, const double* Y) {
-    try {
-      cb.control_at(Y);
-    } catch (const ControlMaximisationError& err) {
-      throw SolverError("no control maximiser at t = " + format_time(s * T) + " s: " + err.what());
-    }
-    e.s.push_back(s);
-    e.arc.push_back(k);
-    e.z.col(col) = Eigen::Map<const Eigen::VectorXd>(Y, nz);
-    e.costate.col(col) = Eigen::Map<const Eigen::VectorXd>(Y + nz, nz);
-    e.u.col(col) = cb.u;
-    e.hamiltonian(col) = hamiltonian_.value(Y, Y + nz, cb.u.data(), d);
-    ++col;
-  };
-  Eigen::MatrixXd none(ny, 0);
-  for (int k = 0; k < K_; ++k) {
+  std::vector<std::vector<double>> switches(K_);
+  // Arc k fills columns k P .. (k + 1) P - 1.
+  for_each_arc([&](int k, Workspace& w) {
+    FlowCallback& cb = w.callback;
+    cb.tf = T;
+    cb.tf_sensitivity = -1;
+    cb.switch_s.clear();
+    int col = k * P;
+    auto record = [&](double s, const double* Y) {
+      try {
+        cb.control_at(Y);
+      } catch (const ControlMaximisationError& err) {
+        throw SolverError("no control maximiser at t = " + format_time(s * T) +
+                          " s: " + err.what());
+      }
+      e.s[col] = s;
+      e.arc[col] = k;
+      e.z.col(col) = Eigen::Map<const Eigen::VectorXd>(Y, nz);
+      e.costate.col(col) = Eigen::Map<const Eigen::VectorXd>(Y + nz, nz);
+      e.u.col(col) = cb.u;
+      e.hamiltonian(col) = hamiltonian_.value(Y, Y + nz, cb.u.data(), w.data);
+      ++col;
+    };
+    Eigen::MatrixXd none(ny, 0);
     Eigen::VectorXd Y(ny);
     if (k == 0)
       Y << z0_, x.head(nz);
@@ -788,19 +865,20 @@ Extremal ShootingFunction::extremal(const Eigen::VectorXd& x, int points_per_arc
     } catch (const ControlMaximisationError& err) {
       throw SolverError("no control maximiser at t = " + format_time(s0 * T) + " s: " + err.what());
     }
-    record(k, s0, Y.data());
+    record(s0, Y.data());
     ArcRequest request;
     request.arc = k;
     request.s0 = s0;
     request.s1 = s1;
-    for (int i = 1; i < points_per_arc; ++i)
-      request.outputs.push_back(i + 1 == points_per_arc ? s1
-                                                        : s0 + (s1 - s0) * static_cast<double>(i) /
-                                                                   (points_per_arc - 1));
-    request.at_output = [&](double s, const double* Yp) { record(k, s, Yp); };
-    integrate_arc(options_, work_->context, cb, typical_y_, Y, none, {}, request);
-  }
-  for (double s : cb.switch_s) e.switch_t.push_back(s * T);
+    for (int i = 1; i < P; ++i)
+      request.outputs.push_back(i + 1 == P ? s1
+                                           : s0 + (s1 - s0) * static_cast<double>(i) / (P - 1));
+    request.at_output = [&](double s, const double* Yp) { record(s, Yp); };
+    integrate_arc(options_, w.context, cb, typical_y_, Y, none, {}, request);
+    switches[k] = cb.switch_s;
+  });
+  for (const auto& arc_switches : switches)
+    for (double s : arc_switches) e.switch_t.push_back(s * T);
   return e;
 }
 

@@ -21,6 +21,7 @@
 // workspace and the control warm starts, one per thread; the Ocp is shared.
 #include <Eigen/Dense>
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -62,6 +63,16 @@ struct ShootingOptions {
   // (shooting_function.cpp). Off: the restarts at every right-hand side, so
   // the RHS jumps inside CVODES' steps and the Jacobian misses the jumps.
   bool branch_switching = true;
+  // With branch switching: the restarts that found no other maximum than the
+  // current one are tried again only after this much normalised time (s in
+  // [0, 1]; 0: at every step, as CVODES evaluates the event function). A
+  // maximum of H~ that appears and overtakes the current one within the
+  // interval is found late, at its next search: the switch is then placed
+  // where it is found.
+  double branch_search_interval = 0.002;
+  // Arcs integrated at once (each thread with its own CVODES memory and
+  // scratch); the result does not depend on it. At most `arcs` are used.
+  int threads = 1;
 };
 
 // An extremal sampled on a grid (for output, diagnostics and tests). Arcs are
@@ -140,6 +151,8 @@ class ShootingFunction {
 
  private:
   struct Workspace;
+  std::unique_ptr<Workspace> make_workspace() const;
+  void for_each_arc(const std::function<void(int, Workspace&)>& body);
   void evaluate_impl(const Eigen::VectorXd& x, Eigen::VectorXd& S, Eigen::MatrixXd* J);
   void check_size(const Eigen::VectorXd& x) const;
 
@@ -158,7 +171,7 @@ class ShootingFunction {
   std::vector<std::string> unknown_names_, equation_names_;
   long last_steps_ = 0;
   std::vector<double> last_switch_t_;
-  std::unique_ptr<Workspace> work_;
+  std::vector<std::unique_ptr<Workspace>> work_;  // one per thread
 };
 
 }  // namespace statlin

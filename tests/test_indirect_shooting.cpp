@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "core/derivative_check.hpp"
+#include "direct/solution_output.hpp"
 #include "double_integrator.hpp"
 #include "numerics_support.hpp"
 #include "ocp/ocp_model.hpp"
@@ -350,6 +351,81 @@ TEST(IndirectShooting, BranchSwitchesAreEventsWithTheSensitivityJump) {
       ASSERT_LE(h.value(e.z.col(j).data(), e.costate.col(j).data(), &v, d),
                 Hstar + 1e-9 * (1 + std::abs(Hstar)))
           << "t = " << e.s[j] << ", u = " << v << " beats u* = " << e.u(0, j);
+  }
+}
+
+// Problem 7's extremal at eps = 0.02 (data/p7_extremal_eps002.json) as 20-arc
+// unknowns, with its controls as the maximisation's warm starts; moved off the
+// root by `scale` (as a Newton iterate is).
+struct Problem7Start {
+  ProblemInstance problem = load_problem("powered_descent_saturated", {});
+  StoredSolution stored =
+      read_solution(std::string(STATLIN_SOURCE_DIR) + "/data/p7_extremal_eps002.json");
+  Eigen::VectorXd unknowns(ShootingFunction& S, double scale) const {
+    S.set_control_guess(stored.guess.s,
+                        problem.ocp->import_controls(stored.guess.z, stored.guess.u));
+    const Eigen::VectorXd x =
+        S.unknowns(stored.costate0, stored.tf, stored.guess.s, stored.guess.z, stored.costate);
+    S.set_typical_magnitudes(x);
+    return scale * x;
+  }
+};
+
+// Arcs on two threads: S, its Jacobian, the switch times and the extremal are
+// the same bits as on one (each arc forgets the chord factorisations of the
+// arc its workspace integrated before).
+TEST(IndirectShooting, ThreadsGiveTheSameBits) {
+  const Problem7Start p7;
+  ShootingOptions one;
+  one.arcs = 20;
+  ShootingOptions two = one;
+  two.threads = 2;
+  ShootingFunction serial(p7.problem.ocp, one), parallel(p7.problem.ocp, two);
+  const Eigen::VectorXd x = p7.unknowns(serial, 1.001);
+  ASSERT_EQ(p7.unknowns(parallel, 1.001), x);
+  Eigen::VectorXd S1, S2;
+  Eigen::MatrixXd J1, J2;
+  serial.evaluate(x, S1, J1);
+  parallel.evaluate(x, S2, J2);
+  EXPECT_EQ(S1, S2);
+  EXPECT_EQ(J1, J2);
+  EXPECT_EQ(serial.last_switch_times(), parallel.last_switch_times());
+  EXPECT_FALSE(serial.last_switch_times().empty());
+  const Extremal e1 = serial.extremal(x, 11), e2 = parallel.extremal(x, 11);
+  EXPECT_EQ(e1.z, e2.z);
+  EXPECT_EQ(e1.costate, e2.costate);
+  EXPECT_EQ(e1.u, e2.u);
+  EXPECT_EQ(e1.s, e2.s);
+  EXPECT_EQ(e1.switch_t, e2.switch_t);
+}
+
+// The restarts that only find the current maximum again are repeated every
+// branch_search_interval of normalised time instead of at every step (3x
+// fewer ascents on Problem 7): at the extremal and at a 1% perturbation of it,
+// S and the switches agree with the search at every step to the integration's
+// accuracy.
+TEST(IndirectShooting, SparserBranchSearchFindsTheSameSwitches) {
+  const Problem7Start p7;
+  ShootingOptions every_step;
+  every_step.arcs = 20;
+  every_step.threads = 2;
+  every_step.branch_search_interval = 0.0;
+  ShootingOptions sparse = every_step;
+  sparse.branch_search_interval = ShootingOptions{}.branch_search_interval;
+  ASSERT_GT(sparse.branch_search_interval, 0.0);
+  ShootingFunction a(p7.problem.ocp, every_step), b(p7.problem.ocp, sparse);
+  for (double scale : {1.0, 1.01}) {
+    const Eigen::VectorXd x = p7.unknowns(a, scale);
+    ASSERT_EQ(p7.unknowns(b, scale), x);
+    Eigen::VectorXd Sa, Sb;
+    a.evaluate(x, Sa);
+    b.evaluate(x, Sb);
+    ASSERT_EQ(a.last_switch_times().size(), b.last_switch_times().size()) << "scale " << scale;
+    for (std::size_t i = 0; i < a.last_switch_times().size(); ++i)
+      EXPECT_NEAR(a.last_switch_times()[i], b.last_switch_times()[i], 1e-9) << "scale " << scale;
+    const double gap = (Sa - Sb).cwiseAbs().maxCoeff();
+    ::testing::Test::RecordProperty(scale == 1.0 ? "gap_at_extremal" : "gap_perturbed", sci(gap));
+    EXPECT_LE(gap, 1e-8 * (1.0 + Sa.cwiseAbs().maxCoeff())) << "scale " << scale;
   }
 }
 

@@ -196,7 +196,8 @@ Action add_solve_command(CLI::App& app) {
   cmd->add_option("--max-wall", a->max_wall, "NLP time limit in seconds");
   cmd->add_option("--threads", a->threads,
                   "collocation: threads evaluating the NLP; multiple shooting: threads "
-                  "integrating the intervals (the same numbers for any count)");
+                  "integrating the intervals; indirect: threads integrating the arcs (the "
+                  "same numbers for any count)");
   cmd->add_option("--tol", a->tol, "NLP tolerance");
   cmd->add_flag("--lbfgs", a->lbfgs,
                 "L-BFGS Hessian approximation instead of the exact AD Hessian");
@@ -295,6 +296,7 @@ Action add_solve_command(CLI::App& app) {
       }
       IndirectOptions io;
       io.shooting.arcs = a->arcs;
+      io.shooting.threads = a->threads;
       io.newton.max_wall_s = a->max_wall;
       const IndirectSolution is = solve_indirect(problem.ocp, ig, io);
       sol = as_direct_solution(is);
