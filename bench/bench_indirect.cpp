@@ -186,8 +186,10 @@ void SaturatedIndirectWarmStartOnePercent(benchmark::State& state) {
   g.u = c.solution.extremal.u;
   bool ok = false;
   int iterations = 0;
+  statlin::IndirectOptions options = c.options;
+  options.shooting.threads = static_cast<int>(state.range(0));
   for (auto _ : state) {
-    const auto sol = statlin::solve_indirect(c.problem.ocp, g, c.options);
+    const auto sol = statlin::solve_indirect(c.problem.ocp, g, options);
     ok = sol.summary.converged;
     iterations = sol.summary.iterations;
   }
@@ -221,7 +223,12 @@ void SaturatedDirectCollocation150(benchmark::State& state) {
   state.counters["ipopt_iterations"] = iterations;
 }
 
-BENCHMARK(SaturatedIndirectWarmStartOnePercent)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(SaturatedIndirectWarmStartOnePercent)
+    ->ArgName("threads")
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 BENCHMARK(SaturatedDirectCollocation150)
     ->Arg(0)
     ->Arg(1)

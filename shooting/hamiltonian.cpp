@@ -209,6 +209,27 @@ void Hamiltonian::hessian(const double* z, const double* lambda, const double* u
   }
 }
 
+void Hamiltonian::control_hessian(const double* z, const double* lambda, const double* u,
+                                  HamiltonianData& d) const {
+  gradient(z, lambda, u, d);
+  Eigen::MatrixXd& Huu = d.Huu;  // scratch here; reduced_hessian refills it from d.W
+  ocp_->control_hessian(z, u, -1.0, lambda, constraint_barrier_ ? d.rho.data() : nullptr,
+                        Huu.data());
+  if (max_.kind == ControlMaximisation::Kind::norm_bounded) {
+    double B;
+    d.W.bottomRightCorner(nu_, nu_) = Huu;
+    norm_barrier_derivatives(u, nu_, max_.norm_min, max_.norm_max, max_.eps_b, B, nullptr, d.Huu);
+    d.W.bottomRightCorner(nu_, nu_) += d.Huu;
+    return;
+  }
+  if (constraint_barrier_)
+    for (int k = 0; k < nc_; ++k) {
+      const double w = max_.barrier / (d.c(k) * d.c(k));
+      Huu.noalias() -= w * d.cu.row(k).transpose() * d.cu.row(k);
+    }
+  d.W.bottomRightCorner(nu_, nu_) = Huu;
+}
+
 void Hamiltonian::maximise(const double* z, const double* lambda, double* u,
                            HamiltonianData& d) const {
   if (max_.kind == ControlMaximisation::Kind::norm_bounded)
@@ -432,7 +453,7 @@ void Hamiltonian::ascend_smooth(const double* z, const double* lambda, double* u
   bool shifted = false;
   d.chord_iterations = 0;
   for (int it = 1; it <= max_iterations; ++it) {
-    hessian(z, lambda, v.data(), d);
+    control_hessian(z, lambda, v.data(), d);
     active_set(v, d);
     reduced_hessian(d);  // -H~_uu on the free controls, positive definite at a strict maximum
     for (int i = 0; i < nu_; ++i)
@@ -508,7 +529,7 @@ void Hamiltonian::ascend_smooth(const double* z, const double* lambda, double* u
   }
   // Say why: at a saddle or minimum (dH/du ~ 0 but H_uu not negative definite),
   // or on an ascent that does not end (H unbounded above near the warm start).
-  hessian(z, lambda, v.data(), d);
+  control_hessian(z, lambda, v.data(), d);
   active_set(v, d);
   reduced_hessian(d);
   const Eigen::MatrixXd Huu = -d.Huu;

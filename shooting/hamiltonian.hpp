@@ -92,6 +92,10 @@ class Hamiltonian {
   double gradient(const double* z, const double* lambda, const double* u, HamiltonianData& d) const;
   // gradient() and the Hessian d.W over (z, u).
   void hessian(const double* z, const double* lambda, const double* u, HamiltonianData& d) const;
+  // gradient() and the u-u block of d.W alone (the rest of d.W is left as it
+  // was): what the Newton ascent over u needs, at about a third of the cost.
+  void control_hessian(const double* z, const double* lambda, const double* u,
+                       HamiltonianData& d) const;
 
   // u <- argmax_u H~(z, lambda, u) over the box of u. `u` is the warm start
   // (smooth; with the problem's restarts, the highest of the maxima reached

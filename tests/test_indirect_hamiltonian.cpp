@@ -84,6 +84,15 @@ TEST_P(IndirectHamiltonian, GradientAndHessianMatchFiniteDifferences) {
       grad << d.Hz.transpose(), d.Hu.transpose();
       const Eigen::MatrixXd W = d.W;
       EXPECT_LE((W - W.transpose()).cwiseAbs().maxCoeff(), 1e-12 * (1 + W.cwiseAbs().maxCoeff()));
+      // The u-u block alone (the Newton ascent's Hessian), barrier terms included.
+      d.W.setZero();
+      h.control_hessian(p.z.data(), lambda.data(), p.u.data(), d);
+      EXPECT_LE((d.W.bottomRightCorner(nu, nu) - W.bottomRightCorner(nu, nu)).cwiseAbs().maxCoeff(),
+                1e-12 * (1 + W.bottomRightCorner(nu, nu).cwiseAbs().maxCoeff()))
+          << GetParam() << ": control_hessian against the u-u block of hessian";
+      EXPECT_EQ(d.W.topLeftCorner(nz, nz + nu).cwiseAbs().maxCoeff(), 0.0)
+          << "control_hessian writes the u-u block only";
+      d.W = W;
 
       Eigen::VectorXd scale(nz + nu);
       scale << test::state_scale(*ocp, p.z), test::control_scale(*ocp, p.z.head(ocp->nx()));

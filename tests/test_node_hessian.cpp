@@ -69,6 +69,10 @@ TEST_P(NodeHessian, StructuredMatchesReferenceAndFiniteDifferences) {
     const double scale = std::max(1.0, Href.cwiseAbs().maxCoeff());
     EXPECT_LE((H - Href).cwiseAbs().maxCoeff(), 1e-12 * scale) << GetParam();
     EXPECT_LE((H - H.transpose()).cwiseAbs().maxCoeff(), 1e-12 * scale);
+    Eigen::MatrixXd Huu(nu, nu);
+    ocp.control_hessian(z.data(), u.data(), a, mu.data(), rho.data(), Huu.data());
+    EXPECT_LE((Huu - Href.bottomRightCorner(nu, nu)).cwiseAbs().maxCoeff(), 1e-12 * scale)
+        << GetParam() << ": control_hessian against the reference's u-u block";
 
     // Gradient of the node Lagrangian from the first-order AD pieces.
     auto gradient = [&](const Eigen::VectorXd& w) {

@@ -4,6 +4,14 @@
 
 namespace statlin {
 
+void Ocp::control_hessian(const double* z, const double* u, double a, const double* mu,
+                          const double* rho, double* Huu) const {
+  const int n = nz() + nu();
+  Eigen::MatrixXd H(n, n);
+  node_hessian(z, u, a, mu, rho, H.data());
+  Eigen::Map<Eigen::MatrixXd>(Huu, nu(), nu()) = H.bottomRightCorner(nu(), nu());
+}
+
 Eigen::VectorXd Ocp::initial_state() const {
   const ProblemData& d = data();
   Eigen::VectorXd z(nz());

@@ -60,6 +60,10 @@ class Ocp {
                             const double* rho, double* H) const = 0;
   virtual void node_hessian_reference(const double* z, const double* u, double a, const double* mu,
                                       const double* rho, double* H) const = 0;
+  // Its u-u block alone (nu x nu, column-major), what a maximisation of the
+  // Hamiltonian over u needs at each Newton step: by default from node_hessian.
+  virtual void control_hessian(const double* z, const double* u, double a, const double* mu,
+                               const double* rho, double* Huu) const;
   // The Hessian of Phi (nz x nz).
   virtual void terminal_cost_hessian(const double* z, double* H) const = 0;
 

@@ -108,6 +108,20 @@ class OcpModel final : public Ocp {
     }
   }
 
+  void control_hessian(const double* z, const double* u, double a, const double* mu,
+                       const double* rho, double* Huu) const override {
+    if constexpr (System::has_moments) {
+      Eigen::Map<Eigen::Matrix<double, NU, NU>> Hm(Huu);
+      moment_control_hessian(z, u, a, mu, Hm);
+      if constexpr (NC > 0) {
+        if (rho != nullptr)
+          Hm += constraint_hessian(z, u, rho).template bottomRightCorner<NU, NU>();
+      }
+    } else {
+      Ocp::control_hessian(z, u, a, mu, rho, Huu);
+    }
+  }
+
   void node_hessian_reference(const double* z, const double* u, double a, const double* mu,
                               const double* rho, double* H) const override {
     constexpr int N = NZ + NU;
@@ -359,6 +373,59 @@ class OcpModel final : public Ocp {
           }
         }
     }
+  }
+
+  // The u-u block of moment_hessian's w-w block: the same Lagrangian with m
+  // held constant, so the Hessian Jet runs over u alone (10 of Problem 7's 15
+  // variables: 55 second derivatives instead of 120) and the w-P block is not
+  // needed at all.
+  template <class Map>
+  void moment_control_hessian(const double* z, const double* u, double a, const double* mu,
+                              Map& Hm) const {
+    const auto& model = system_.model;
+    double P[NX * NX], S[NX * NX], C[NX * NX];
+    unpack_symmetric(z + NX, NX, P);
+    for (int i = 0; i < NX; ++i)
+      for (int j = 0; j < NX; ++j) {
+        const double m = mu[NX + packed_index(std::min(i, j), std::max(i, j), NX)];
+        S[i * NX + j] = i == j ? m : 0.5 * m;
+      }
+    for (int i = 0; i < NX; ++i)
+      for (int k = 0; k < NX; ++k) {
+        double c = 0.0;
+        for (int l = 0; l < NX; ++l) c += S[i * NX + l] * P[l * NX + k];
+        C[i * NX + k] = c;
+      }
+    using U2 = ad::HessianJet<NU>;
+    using JA = ad::Jet<U2, NX>;
+    U2 w[NX + NU];
+    for (int i = 0; i < NX; ++i) w[i] = U2(z[i]);
+    for (int r = 0; r < NU; ++r) w[NX + r] = U2::variable(u[r], r);
+    JA mj[NX], uj[NU], fj[NX];
+    for (int i = 0; i < NX; ++i) {
+      mj[i] = JA(w[i]);
+      mj[i].v[i] = U2(1.0);
+    }
+    for (int i = 0; i < NU; ++i) uj[i] = JA(w[NX + i]);
+    linearized_f(model, mj, uj, fj);
+    U2 g[NX * System::nw_max];
+    model.G(w, w + NX, g);
+    U2 phi = a * (model.running_cost(w, w + NX) + model.regularization(w + NX));
+    for (int i = 0; i < NX; ++i) {
+      if (mu[i] != 0.0) phi += mu[i] * fj[i].a;
+      for (int k = 0; k < NX; ++k)
+        if (C[i * NX + k] != 0.0) phi += (2.0 * C[i * NX + k]) * fj[i].v[k];
+    }
+    for (int i = 0; i < NX; ++i)
+      for (int j = 0; j < NX; ++j) {
+        if (S[i * NX + j] == 0.0) continue;
+        U2 gg = g[i * System::nw_max] * g[j * System::nw_max];
+        for (int q = 1; q < System::nw_max; ++q)
+          gg += g[i * System::nw_max + q] * g[j * System::nw_max + q];
+        phi += S[i * NX + j] * gg;
+      }
+    for (int r = 0; r < NU; ++r)
+      for (int c = 0; c < NU; ++c) Hm(r, c) = phi.hessian(r, c);
   }
 
   template <class T>
