@@ -38,9 +38,11 @@ struct SolveState {
   Eigen::MatrixXd J;
   Eigen::VectorXd best_x, best_F;
   double best_norm = inf;
-  Eigen::VectorXd jac_x;
+  Eigen::VectorXd jac_x, jac_F;
   Eigen::MatrixXd jac;
   bool jac_valid = false;
+  bool jacobian_with_residual = false;  // NewtonOptions::jacobian_with_every_residual
+  Eigen::MatrixXd spare_J;
   std::exception_ptr fatal;
   bool timed_out = false;
   std::string kinsol_message;
@@ -63,6 +65,7 @@ struct SolveState {
   }
   // Residual at x into F; false when it cannot be evaluated there.
   bool residual(const Eigen::VectorXd& at, Eigen::VectorXd& f) {
+    if (jacobian_with_residual) return jacobian(at, f, spare_J);
     const auto t0 = Clock::now();
     ++summary->residual_evaluations;
     bool ok = true;
@@ -81,6 +84,7 @@ struct SolveState {
     if (jac_valid && jac_x.size() == at.size() &&
         std::memcmp(jac_x.data(), at.data(), sizeof(double) * at.size()) == 0) {
       j = jac;
+      f = jac_F;
       return true;
     }
     const auto t0 = Clock::now();
@@ -100,6 +104,7 @@ struct SolveState {
     note(at, f);
     jac_x = at;
     jac = j;
+    jac_F = f;
     jac_valid = true;
     return true;
   }
@@ -260,6 +265,7 @@ NewtonResult solve_nonlinear_system(NonlinearSystem& system, const Eigen::Vector
                      std::to_string(x0.size()));
   SolveState s;
   s.system = &system;
+  s.jacobian_with_residual = options.jacobian_with_every_residual;
   s.n = n;
   s.summary = &summary;
   s.start = Clock::now();
@@ -444,13 +450,18 @@ IndirectSolution solve_indirect(std::shared_ptr<const Ocp> ocp, const IndirectGu
   const double wall_s = std::min(options.newton.max_wall_s, 1e7);
   shooting.set_deadline(
       t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(wall_s)));
-  NewtonResult r = solve_nonlinear_system(system, x0, options.newton);
+  NewtonOptions newton = options.newton;
+  // Where the maximisation restarts (several maxima of H~), the search for
+  // them costs most of S, and S with its Jacobian ~1.2x S alone.
+  if (options.shooting.branch_switching && shooting.hamiltonian().has_restarts())
+    newton.jacobian_with_every_residual = true;
+  NewtonResult r = solve_nonlinear_system(system, x0, newton);
   if (!r.summary.converged && options.refine_integration && r.residual.size() == x0.size() &&
       r.summary.scaled_residual <= 1e3 * options.newton.tolerance) {
     // Same metric (scalings) as the first solve, so that the tolerance means the same.
     const double rtol = options.shooting.rtol / 100, atol = options.shooting.atol / 100;
     shooting.set_tolerances(rtol, atol);
-    NewtonOptions polish = options.newton;
+    NewtonOptions polish = newton;
     polish.unknown_scale = r.unknown_scale;
     polish.equation_scale = r.equation_scale;
     polish.nlopt_fallback = false;

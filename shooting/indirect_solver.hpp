@@ -70,6 +70,11 @@ struct NewtonOptions {
   std::string nlopt_algorithm = "LD_LBFGS";  // any NLopt name, e.g. LD_SLSQP, LN_BOBYQA
   int nlopt_max_evaluations = 500;
   double max_wall_s = 600.0;
+  // Evaluate the Jacobian with every residual, so that the one KINSOL asks for
+  // at an accepted point is already there: worth it where the Jacobian costs
+  // little more than the residual (the shooting of Problem 7, whose search
+  // for maxima of H dominates both: 1.2x), not where it costs 10x (Problem 5).
+  bool jacobian_with_every_residual = false;
 };
 
 // Ceres-style record of a solve.

@@ -138,11 +138,11 @@ struct FlowCallback {
       auto distinct_from = [&](bool warm) {
         if (!warm) {
           if (left_behind) return false;
-          // The ascent from the restart point costs ~13 Newton steps with the
-          // AD Hessian (Problem 7): most of an evaluation of S when repeated at
-          // every step, though it finds another maximum in ~2% of the
-          // attempts. Root finding inside the last step (s behind the last
-          // search) reuses the answer too.
+          // The ascent from the restart point costs ~12 Newton steps (Problem
+          // 7): most of an evaluation of S when repeated at every step, though
+          // it finds another maximum in ~2% of the attempts. Behind the last
+          // search (root finding and output points inside the step whose end
+          // was searched) the maxima tracked from there are the candidates.
           if (s < cj.searched_s + search_interval) return false;
           cj.searched_s = s;
           h->restart_start(static_cast<int>(j), u, cj.u);
@@ -552,59 +552,71 @@ long integrate_arc(const ShootingOptions& options, SUNContext ctx, FlowCallback&
   cb.failure_s = std::nan("");
   cb.cvodes_message.clear();
   cb.deadline = options.deadline;
-  double s_now = request.s0;
+  // Step by step to s1 (the stop time), the outputs interpolated inside each
+  // step: the steps, and so the points where the event function (and its
+  // search for other maxima) is evaluated, are those of an integration
+  // without outputs, and the extremal has the switches of S.
   int switches = 0;
+  long steps = 0;
   Eigen::MatrixXd sens_at_switch;
-  for (double target : request.outputs) {
-    while (target > s_now) {
-      realtype reached = s_now;
-      const int flag = CVode(mem, target, y.get(), &reached, CV_NORMAL);
-      if (cb.fatal) std::rethrow_exception(std::exchange(cb.fatal, nullptr));
-      if (flag < 0) {
-        std::ostringstream msg;
-        char* name = CVodeGetReturnFlagName(flag);  // malloc'ed by SUNDIALS: ours to free
-        msg << "CVODES failed on arc " << request.arc << " at t = " << format_time(reached * cb.tf)
-            << " s: " << name;
-        std::free(name);
-        if (!cb.failure.empty())
-          msg << " (at t = " << format_time(cb.failure_s * cb.tf) << " s: " << cb.failure << ")";
-        else if (!cb.cvodes_message.empty())
-          msg << " (" << cb.cvodes_message << ")";
-        throw SolverError(msg.str());
+  sundials::Vector y_out = sundials::make_vector(ny, ctx);
+  std::size_t next_output = 0;
+  auto emit_outputs_to = [&](double reached) {
+    for (; next_output < request.outputs.size() && request.outputs[next_output] <= reached;
+         ++next_output) {
+      if (!request.at_output) continue;
+      const double target = request.outputs[next_output];
+      if (target == reached) {
+        request.at_output(target, N_VGetArrayPointer(y.get()));
+      } else {
+        check(CVodeGetDky(mem, target, 0, y_out.get()), "CVodeGetDky");
+        request.at_output(target, N_VGetArrayPointer(y_out.get()));
       }
-      if (flag == CV_ROOT_RETURN) {
-        if (++switches > FlowCallback::max_switches_per_arc)
-          throw SolverError("more than " + std::to_string(FlowCallback::max_switches_per_arc) +
-                            " switches between maxima of H on arc " + std::to_string(request.arc) +
-                            " (by t = " + format_time(reached * cb.tf) + " s): chattering?");
-        sens_at_switch.resize(ny, Ns);
-        if (Ns > 0) {
-          realtype at;
-          check(CVodeGetSens(mem, &at, yS.get()), "CVodeGetSens");
-          for (int i = 0; i < Ns; ++i)
-            sens_at_switch.col(i) =
-                Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(yS[i]), ny);
-        }
-        try {
-          if (!switch_branch(cb, reached, N_VGetArrayPointer(y.get()), sens_at_switch)) {
-            s_now = reached;  // CVODES goes on from the event, as it would have
-            continue;
-          }
-        } catch (const ControlMaximisationError& e) {
-          throw SolverError("at a branch switch at t = " + format_time(reached * cb.tf) +
-                            " s: " + e.what());
-        }
-        for (int i = 0; i < Ns; ++i)
-          Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(yS[i]), ny) = sens_at_switch.col(i);
-        check(CVodeReInit(mem, reached, y.get()), "CVodeReInit");
-        if (Ns > 0) check(CVodeSensReInit(mem, CV_STAGGERED, yS.get()), "CVodeSensReInit");
-        check(CVodeSetStopTime(mem, request.s1), "CVodeSetStopTime");
-        s_now = reached;
-        continue;
-      }
-      s_now = target;
     }
-    if (request.at_output) request.at_output(target, N_VGetArrayPointer(y.get()));
+  };
+  for (realtype reached = request.s0; reached < request.s1;) {
+    const int flag = CVode(mem, request.s1, y.get(), &reached, CV_ONE_STEP);
+    if (cb.fatal) std::rethrow_exception(std::exchange(cb.fatal, nullptr));
+    if (flag < 0) {
+      std::ostringstream msg;
+      char* name = CVodeGetReturnFlagName(flag);  // malloc'ed by SUNDIALS: ours to free
+      msg << "CVODES failed on arc " << request.arc << " at t = " << format_time(reached * cb.tf)
+          << " s: " << name;
+      std::free(name);
+      if (!cb.failure.empty())
+        msg << " (at t = " << format_time(cb.failure_s * cb.tf) << " s: " << cb.failure << ")";
+      else if (!cb.cvodes_message.empty())
+        msg << " (" << cb.cvodes_message << ")";
+      throw SolverError(msg.str());
+    }
+    emit_outputs_to(reached);
+    if (flag != CV_ROOT_RETURN) continue;
+    if (++switches > FlowCallback::max_switches_per_arc)
+      throw SolverError("more than " + std::to_string(FlowCallback::max_switches_per_arc) +
+                        " switches between maxima of H on arc " + std::to_string(request.arc) +
+                        " (by t = " + format_time(reached * cb.tf) + " s): chattering?");
+    sens_at_switch.resize(ny, Ns);
+    if (Ns > 0) {
+      realtype at;
+      check(CVodeGetSens(mem, &at, yS.get()), "CVodeGetSens");
+      for (int i = 0; i < Ns; ++i)
+        sens_at_switch.col(i) = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(yS[i]), ny);
+    }
+    try {
+      // false: CVODES goes on from the event, as it would have.
+      if (!switch_branch(cb, reached, N_VGetArrayPointer(y.get()), sens_at_switch)) continue;
+    } catch (const ControlMaximisationError& e) {
+      throw SolverError("at a branch switch at t = " + format_time(reached * cb.tf) +
+                        " s: " + e.what());
+    }
+    for (int i = 0; i < Ns; ++i)
+      Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(yS[i]), ny) = sens_at_switch.col(i);
+    long nst = 0;
+    CVodeGetNumSteps(mem, &nst);  // CVodeReInit sets it to 0
+    steps += nst;
+    check(CVodeReInit(mem, reached, y.get()), "CVodeReInit");
+    if (Ns > 0) check(CVodeSensReInit(mem, CV_STAGGERED, yS.get()), "CVodeSensReInit");
+    check(CVodeSetStopTime(mem, request.s1), "CVodeSetStopTime");
   }
   Y = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(y.get()), ny);
   if (Ns > 0) {
@@ -613,9 +625,9 @@ long integrate_arc(const ShootingOptions& options, SUNContext ctx, FlowCallback&
     for (int i = 0; i < Ns; ++i)
       S.col(i) = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(yS[i]), ny);
   }
-  long steps = 0;
-  CVodeGetNumSteps(mem, &steps);
-  return steps;
+  long nst = 0;
+  CVodeGetNumSteps(mem, &nst);
+  return steps + nst;
 }
 
 }  // namespace

@@ -65,11 +65,13 @@ struct ShootingOptions {
   bool branch_switching = true;
   // With branch switching: the restarts that found no other maximum than the
   // current one are tried again only after this much normalised time (s in
-  // [0, 1]; 0: at every step, as CVODES evaluates the event function). A
-  // maximum of H~ that appears and overtakes the current one within the
-  // interval is found late, at its next search: the switch is then placed
-  // where it is found.
-  double branch_search_interval = 0.002;
+  // [0, 1]; 0: at every evaluation of the event function). Faster (Problem 7:
+  // 3x fewer ascents at 0.002), but a maximum of H~ that the restarts reach
+  // only once it is already higher than the current one is then found late,
+  // at its next search, and the switch is placed there: at iterates away from
+  // a solution S changes (Problem 7 from its 40-node collocation: a switch
+  // 0.05 s later, a pair missed, at 0.002). At its extremals it did not.
+  double branch_search_interval = 0.0;
   // Arcs integrated at once (each thread with its own CVODES memory and
   // scratch); the result does not depend on it. At most `arcs` are used.
   int threads = 1;

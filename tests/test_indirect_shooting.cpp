@@ -399,20 +399,18 @@ TEST(IndirectShooting, ThreadsGiveTheSameBits) {
   EXPECT_EQ(e1.switch_t, e2.switch_t);
 }
 
-// The restarts that only find the current maximum again are repeated every
-// branch_search_interval of normalised time instead of at every step (3x
-// fewer ascents on Problem 7): at the extremal and at a 1% perturbation of it,
-// S and the switches agree with the search at every step to the integration's
-// accuracy.
+// With branch_search_interval = 0.002 the restarts that only found the
+// current maximum again are repeated every 0.002 of normalised time instead of
+// at every step (3x fewer ascents on Problem 7): at the extremal and at a 1%
+// perturbation of it, S and the switches agree with the search at every step
+// (the default) to the integration's accuracy.
 TEST(IndirectShooting, SparserBranchSearchFindsTheSameSwitches) {
   const Problem7Start p7;
   ShootingOptions every_step;
   every_step.arcs = 20;
   every_step.threads = 2;
-  every_step.branch_search_interval = 0.0;
   ShootingOptions sparse = every_step;
-  sparse.branch_search_interval = ShootingOptions{}.branch_search_interval;
-  ASSERT_GT(sparse.branch_search_interval, 0.0);
+  sparse.branch_search_interval = 0.002;
   ShootingFunction a(p7.problem.ocp, every_step), b(p7.problem.ocp, sparse);
   for (double scale : {1.0, 1.01}) {
     const Eigen::VectorXd x = p7.unknowns(a, scale);
