@@ -397,6 +397,12 @@ TEST(IndirectShooting, ThreadsGiveTheSameBits) {
   EXPECT_EQ(e1.u, e2.u);
   EXPECT_EQ(e1.s, e2.s);
   EXPECT_EQ(e1.switch_t, e2.switch_t);
+  // The extremal's outputs are interpolated inside the steps S takes: the same switches.
+  ASSERT_EQ(e1.switch_t.size(), serial.last_switch_times().size());
+  Eigen::VectorXd S0;
+  serial.evaluate(x, S0);
+  for (std::size_t i = 0; i < e1.switch_t.size(); ++i)
+    EXPECT_NEAR(e1.switch_t[i], serial.last_switch_times()[i], 1e-6);
 }
 
 // With branch_search_interval = 0.002 the restarts that only found the

@@ -109,6 +109,43 @@ TEST(IndirectSolver, RecoversFromResidualsThatCannotBeEvaluated) {
   EXPECT_EQ(r.summary.last_failure, "outside the domain");
 }
 
+// With jacobian_with_every_residual every evaluation comes with its Jacobian,
+// and KINSOL's request for the Jacobian at an accepted point finds it: the
+// same iterates, no residual without Jacobian, fewer evaluations in all.
+class CountingSystem final : public NonlinearSystem {
+ public:
+  int residuals = 0, jacobians = 0;
+  int size() const override { return 2; }
+  void residual(const Eigen::VectorXd& x, Eigen::VectorXd& F) override {
+    ++residuals;
+    F.resize(2);
+    F << x(0) * x(0) - 2.0, std::exp(x(1)) - 3.0;
+  }
+  void residual_and_jacobian(const Eigen::VectorXd& x, Eigen::VectorXd& F,
+                             Eigen::MatrixXd& J) override {
+    ++jacobians;
+    F.resize(2);
+    F << x(0) * x(0) - 2.0, std::exp(x(1)) - 3.0;
+    J.resize(2, 2);
+    J << 2 * x(0), 0, 0, std::exp(x(1));
+  }
+};
+
+TEST(IndirectSolver, JacobianWithEveryResidualKeepsTheIterates) {
+  NewtonOptions o;
+  o.nlopt_fallback = false;
+  CountingSystem plain, eager;
+  const NewtonResult a = solve_nonlinear_system(plain, Eigen::Vector2d(3.0, 2.0), o);
+  o.jacobian_with_every_residual = true;
+  const NewtonResult b = solve_nonlinear_system(eager, Eigen::Vector2d(3.0, 2.0), o);
+  ASSERT_TRUE(a.summary.converged && b.summary.converged) << b.summary.report();
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.summary.residual_history, b.summary.residual_history);
+  EXPECT_GT(plain.residuals, 0);
+  EXPECT_EQ(eager.residuals, 0);
+  EXPECT_LT(eager.jacobians, plain.residuals + plain.jacobians);
+}
+
 // The same on a real flow: the double integrator with free tf from a guess
 // whose first Newton step makes tf negative, where the flow is undefined.
 TEST(IndirectSolver, RecoversFromANegativeFinalTimeStep) {
