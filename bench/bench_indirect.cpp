@@ -188,11 +188,17 @@ void SaturatedIndirectWarmStartOnePercent(benchmark::State& state) {
   int iterations = 0;
   statlin::IndirectOptions options = c.options;
   options.shooting.threads = static_cast<int>(state.range(0));
+  // The second argument: restarts repeated every 0.002 of normalised time
+  // (ShootingOptions::branch_search_interval), in thousandths; 0 = every step.
+  options.shooting.branch_search_interval = 1e-3 * static_cast<double>(state.range(1));
+  double tf_change = 0.0;
   for (auto _ : state) {
     const auto sol = statlin::solve_indirect(c.problem.ocp, g, options);
     ok = sol.summary.converged;
     iterations = sol.summary.iterations;
+    tf_change = sol.tf - c.solution.tf;  // the same extremal: ~1e-12 s
   }
+  state.counters["tf_minus_start"] = tf_change;
   state.counters["start_converged"] = c.solution.summary.converged;
   state.counters["converged"] = ok;
   state.counters["newton_iterations"] = iterations;
@@ -224,9 +230,10 @@ void SaturatedDirectCollocation150(benchmark::State& state) {
 }
 
 BENCHMARK(SaturatedIndirectWarmStartOnePercent)
-    ->ArgName("threads")
-    ->Arg(1)
-    ->Arg(2)
+    ->ArgNames({"threads", "search_interval_1e3"})
+    ->Args({1, 0})
+    ->Args({2, 0})
+    ->Args({2, 2})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 BENCHMARK(SaturatedDirectCollocation150)
