@@ -305,52 +305,17 @@ class OcpModel final : public Ocp {
   template <class Map>
   void moment_hessian(const double* z, const double* u, double a, const double* mu, Map& Hm) const {
     constexpr int NW = NX + NU;
-    const auto& model = system_.model;
-    double P[NX * NX], S[NX * NX], C[NX * NX];
-    unpack_symmetric(z + NX, NX, P);
-    for (int i = 0; i < NX; ++i)
-      for (int j = 0; j < NX; ++j) {
-        const double m = mu[NX + packed_index(std::min(i, j), std::max(i, j), NX)];
-        S[i * NX + j] = i == j ? m : 0.5 * m;
-      }
-    for (int i = 0; i < NX; ++i)
-      for (int k = 0; k < NX; ++k) {
-        double c = 0.0;
-        for (int l = 0; l < NX; ++l) c += S[i * NX + l] * P[l * NX + k];
-        C[i * NX + k] = c;
-      }
+    double S[NX * NX], C[NX * NX];
+    covariance_multipliers(z, mu, S, C);
     auto w_index = [](int r) { return r < NX ? r : NZ + (r - NX); };
     Hm.setZero();
 
     // w-w block: a Hessian Jet over w, with one more level over m for A.
     {
       using W2 = ad::HessianJet<NW>;
-      using JA = ad::Jet<W2, NX>;
       W2 w[NW];
       for (int r = 0; r < NW; ++r) w[r] = W2::variable(r < NX ? z[r] : u[r - NX], r);
-      JA mj[NX], uj[NU], fj[NX];
-      for (int i = 0; i < NX; ++i) {
-        mj[i] = JA(w[i]);
-        mj[i].v[i] = W2(1.0);
-      }
-      for (int i = 0; i < NU; ++i) uj[i] = JA(w[NX + i]);
-      linearized_f(model, mj, uj, fj);
-      W2 g[NX * System::nw_max];
-      model.G(w, w + NX, g);
-      W2 phi = a * (model.running_cost(w, w + NX) + model.regularization(w + NX));
-      for (int i = 0; i < NX; ++i) {
-        if (mu[i] != 0.0) phi += mu[i] * fj[i].a;
-        for (int k = 0; k < NX; ++k)
-          if (C[i * NX + k] != 0.0) phi += (2.0 * C[i * NX + k]) * fj[i].v[k];
-      }
-      for (int i = 0; i < NX; ++i)
-        for (int j = 0; j < NX; ++j) {
-          if (S[i * NX + j] == 0.0) continue;
-          W2 gg = g[i * System::nw_max] * g[j * System::nw_max];
-          for (int q = 1; q < System::nw_max; ++q)
-            gg += g[i * System::nw_max + q] * g[j * System::nw_max + q];
-          phi += S[i * NX + j] * gg;
-        }
+      const W2 phi = lagrangian_over_w(w, a, mu, S, C);
       for (int r = 0; r < NW; ++r)
         for (int c = 0; c < NW; ++c) Hm(w_index(r), w_index(c)) = phi.hessian(r, c);
     }
@@ -375,15 +340,9 @@ class OcpModel final : public Ocp {
     }
   }
 
-  // The u-u block of moment_hessian's w-w block: the same Lagrangian with m
-  // held constant, so the Hessian Jet runs over u alone (10 of Problem 7's 15
-  // variables: 55 second derivatives instead of 120) and the w-P block is not
-  // needed at all.
-  template <class Map>
-  void moment_control_hessian(const double* z, const double* u, double a, const double* mu,
-                              Map& Hm) const {
-    const auto& model = system_.model;
-    double P[NX * NX], S[NX * NX], C[NX * NX];
+  // S (the covariance multipliers as a symmetric matrix) and C = S P.
+  void covariance_multipliers(const double* z, const double* mu, double* S, double* C) const {
+    double P[NX * NX];
     unpack_symmetric(z + NX, NX, P);
     for (int i = 0; i < NX; ++i)
       for (int j = 0; j < NX; ++j) {
@@ -396,21 +355,25 @@ class OcpModel final : public Ocp {
         for (int l = 0; l < NX; ++l) c += S[i * NX + l] * P[l * NX + k];
         C[i * NX + k] = c;
       }
-    using U2 = ad::HessianJet<NU>;
-    using JA = ad::Jet<U2, NX>;
-    U2 w[NX + NU];
-    for (int i = 0; i < NX; ++i) w[i] = U2(z[i]);
-    for (int r = 0; r < NU; ++r) w[NX + r] = U2::variable(u[r], r);
+  }
+
+  // The part of phi that depends on w = (m, u), in a Hessian Jet W2 whose
+  // variables the caller has seeded, with one more Jet level over m for A.
+  template <class W2>
+  W2 lagrangian_over_w(const W2* w, double a, const double* mu, const double* S,
+                       const double* C) const {
+    const auto& model = system_.model;
+    using JA = ad::Jet<W2, NX>;
     JA mj[NX], uj[NU], fj[NX];
     for (int i = 0; i < NX; ++i) {
       mj[i] = JA(w[i]);
-      mj[i].v[i] = U2(1.0);
+      mj[i].v[i] = W2(1.0);
     }
     for (int i = 0; i < NU; ++i) uj[i] = JA(w[NX + i]);
     linearized_f(model, mj, uj, fj);
-    U2 g[NX * System::nw_max];
+    W2 g[NX * System::nw_max];
     model.G(w, w + NX, g);
-    U2 phi = a * (model.running_cost(w, w + NX) + model.regularization(w + NX));
+    W2 phi = a * (model.running_cost(w, w + NX) + model.regularization(w + NX));
     for (int i = 0; i < NX; ++i) {
       if (mu[i] != 0.0) phi += mu[i] * fj[i].a;
       for (int k = 0; k < NX; ++k)
@@ -419,11 +382,28 @@ class OcpModel final : public Ocp {
     for (int i = 0; i < NX; ++i)
       for (int j = 0; j < NX; ++j) {
         if (S[i * NX + j] == 0.0) continue;
-        U2 gg = g[i * System::nw_max] * g[j * System::nw_max];
+        W2 gg = g[i * System::nw_max] * g[j * System::nw_max];
         for (int q = 1; q < System::nw_max; ++q)
           gg += g[i * System::nw_max + q] * g[j * System::nw_max + q];
         phi += S[i * NX + j] * gg;
       }
+    return phi;
+  }
+
+  // The u-u block of moment_hessian's w-w block: the same Lagrangian with m
+  // held constant, so the Hessian Jet runs over u alone (10 of Problem 7's 15
+  // variables: 55 second derivatives instead of 120) and the w-P block is not
+  // needed at all.
+  template <class Map>
+  void moment_control_hessian(const double* z, const double* u, double a, const double* mu,
+                              Map& Hm) const {
+    double S[NX * NX], C[NX * NX];
+    covariance_multipliers(z, mu, S, C);
+    using U2 = ad::HessianJet<NU>;
+    U2 w[NX + NU];
+    for (int i = 0; i < NX; ++i) w[i] = U2(z[i]);
+    for (int r = 0; r < NU; ++r) w[NX + r] = U2::variable(u[r], r);
+    const U2 phi = lagrangian_over_w(w, a, mu, S, C);
     for (int r = 0; r < NU; ++r)
       for (int c = 0; c < NU; ++c) Hm(r, c) = phi.hessian(r, c);
   }
