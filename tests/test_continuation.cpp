@@ -363,6 +363,13 @@ TEST(ContinueCommand, WritesThePathAndResumesAnInterruptedOne) {
     EXPECT_TRUE(fs::exists(fs::path(dir) / ("step-" + std::to_string(static_cast<int>(row[0]))) /
                            "solution.json"));
   }
+  // A continuation.json of an earlier statlin has no "threads": it still resumes.
+  {
+    auto settings = nlohmann::json::parse(st::read_text(dir + "/continuation.json"));
+    ASSERT_TRUE(settings.at("arguments").contains("threads"));
+    settings["arguments"].erase("threads");
+    std::ofstream(dir + "/continuation.json") << settings.dump(2);
+  }
   r = st::run_statlin({"continue", "--resume", dir}, tmp);
   ASSERT_EQ(r.code, 0) << r.err;
   const CsvTable full = read_csv(dir + "/path.csv", true);
@@ -387,16 +394,25 @@ TEST(ContinueCommand, WritesThePathAndResumesAnInterruptedOne) {
 // Problem 7's eps by the indirect method (README; the full path is
 // paper/p7_eps_indirect.py): one step from the extremal at eps = 0.02
 // (data/p7_extremal_eps002.json) to 0.018, checked by collocation on 300
-// nodes started from the new extremal. About 100 s on 2 cores.
+// nodes started from the new extremal; the arcs on 2 threads.
 TEST(ContinueCommand, Problem7EpsByTheIndirectMethodAgreesWithCollocation) {
   const st::TempDir tmp;
   const std::string dir = tmp / "path";
   const std::string init = std::string(STATLIN_SOURCE_DIR) + "/data/p7_extremal_eps002.json";
-  auto r = st::run_statlin({"continue", "powered_descent_saturated", "--param", "eps", "--from",
-                            "0.02", "--to", "0.018", "--method", "indirect", "--arcs", "20",
-                            "--init", init, "--first-step", "0.002", "--out", dir},
+  auto r = st::run_statlin({"continue",     "powered_descent_saturated",
+                            "--param",      "eps",
+                            "--from",       "0.02",
+                            "--to",         "0.018",
+                            "--method",     "indirect",
+                            "--arcs",       "20",
+                            "--threads",    "2",
+                            "--init",       init,
+                            "--first-step", "0.002",
+                            "--out",        dir},
                            tmp);
   ASSERT_EQ(r.code, 0) << r.err;
+  const auto settings = nlohmann::json::parse(st::read_text(dir + "/continuation.json"));
+  EXPECT_EQ(settings.at("arguments").at("threads").get<int>(), 2);
   const CsvTable path = read_csv(dir + "/path.csv", true);
   ASSERT_GE(path.rows.size(), 2u);
   const auto col = [&](const char* name) {

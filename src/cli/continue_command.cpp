@@ -42,6 +42,7 @@ struct ContinueArgs {
   long long mc_seed = 1;
   int mc_threads = 1;
   std::vector<std::string> overrides;
+  int threads = 1;  // indirect: shooting arcs at once (not in the macro below: see arguments_json)
 };
 
 // continuation.json's "arguments", read back by --resume (not `out`, `resume`: the
@@ -50,6 +51,14 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ContinueArgs, config, param, method, init, pr
                                    scheme, from, to, max_steps, nodes, arcs, first_step, min_step,
                                    max_step, max_wall, arclength, mc_samples, mc_seed, mc_threads,
                                    overrides)
+
+// "threads" came after the first continuation.json files: written here, and
+// read back only where present (the other keys stay required).
+nlohmann::json arguments_json(const ContinueArgs& args) {
+  nlohmann::json j = args;
+  j["threads"] = args.threads;
+  return j;
+}
 
 std::string assignment(const std::string& key, double value) {
   char buf[64];
@@ -102,6 +111,8 @@ Action add_continue_command(CLI::App& app) {
                   "the indirect method)");
   cmd->add_option("--scheme", a->scheme, std::string("direct: ") + kSchemeNames);
   cmd->add_option("--arcs", a->arcs, "indirect: shooting arcs");
+  cmd->add_option("--threads", a->threads,
+                  "indirect: threads integrating the arcs (the same numbers for any count)");
   cmd->add_option("--mc-samples", a->mc_samples,
                   "Monte Carlo samples on every accepted step (0: none)");
   cmd->add_option("--mc-seed", a->mc_seed, "Monte Carlo seed");
@@ -122,7 +133,9 @@ Action add_continue_command(CLI::App& app) {
       std::ifstream in(settings);
       if (!in) throw InputError(settings + ": cannot read (is " + args.resume + " a path?)");
       try {
-        nlohmann::json::parse(in).at("arguments").get_to(args);
+        const nlohmann::json stored = nlohmann::json::parse(in).at("arguments");
+        stored.get_to(args);
+        if (stored.contains("threads")) stored.at("threads").get_to(args.threads);
       } catch (const nlohmann::json::exception& e) {
         throw InputError(settings + ": " + e.what());
       }
@@ -133,6 +146,7 @@ Action add_continue_command(CLI::App& app) {
       // what this command line says.
       args.max_steps = cmd->count("--max-steps") > 0 ? a->max_steps : ContinueArgs{}.max_steps;
       args.max_wall = cmd->count("--max-wall") > 0 ? a->max_wall : ContinueArgs{}.max_wall;
+      if (cmd->count("--threads") > 0) args.threads = a->threads;
       old_path = read_csv((rdir / "path.csv").string(), /*allow_nan=*/true);
       std::ifstream log((rdir / "path.log").string());
       std::stringstream ss;
@@ -204,6 +218,8 @@ Action add_continue_command(CLI::App& app) {
     o.max_step = args.max_step;
     o.max_wall_s = args.max_wall;
     o.indirect.shooting.arcs = args.arcs;
+    if (args.threads < 1) throw InputError("--threads must be at least 1");
+    o.indirect.shooting.threads = args.threads;
     o.direct.nodes = args.nodes > 0 ? args.nodes : static_cast<int>(base.config.integer("nodes"));
     if (o.direct.nodes < 3) throw InputError("--nodes must be at least 3");
     o.direct.scheme = collocation_scheme(base.config, args.scheme);
@@ -286,7 +302,7 @@ Action add_continue_command(CLI::App& app) {
     }
     write_file_atomically(
         (dir / "continuation.json").string(),
-        nlohmann::json{{"arguments", nlohmann::json(args)}, {"status", "running"}}.dump(2) + "\n");
+        nlohmann::json{{"arguments", arguments_json(args)}, {"status", "running"}}.dump(2) + "\n");
 
     // ---- the path ----
     const auto header = path_header(*base.ocp);
@@ -372,7 +388,7 @@ Action add_continue_command(CLI::App& app) {
                           first_index, resume_step);
     if (tty) std::fprintf(stderr, "\n");
     write_file_atomically((dir / "continuation.json").string(),
-                          nlohmann::json{{"arguments", nlohmann::json(args)},
+                          nlohmann::json{{"arguments", arguments_json(args)},
                                          {"status", r.completed ? "completed" : "stopped"},
                                          {"reason", r.reason},
                                          {"events", r.events},
