@@ -18,6 +18,7 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 import time
 
 from study_io import load, run_statlin, write_study
@@ -39,6 +40,8 @@ def main():
     ap.add_argument("--results", default=os.path.join(ROOT, "paper", "results"))
     ap.add_argument("--check-nodes", type=int, default=300)
     ap.add_argument("--max-wall", type=float, default=1800.0, help="per leg, s")
+    ap.add_argument("--threads", type=int, default=min(2, os.cpu_count() or 1),
+                    help="threads integrating the shooting arcs (the same numbers for any count)")
     ap.add_argument("--reuse", action="store_true",
                     help="keep the legs already in --out (e.g. one stopped by hand) and only "
                          "check and tabulate them")
@@ -49,7 +52,8 @@ def main():
     t0 = time.time()
     init = a.init
     if not init:
-        statlin(["solve", PROBLEM, "--method", "indirect", "--arcs", 20, "--init",
+        statlin(["solve", PROBLEM, "--method", "indirect", "--arcs", 20, "--threads", a.threads,
+                 "--init",
                  os.path.join(ROOT, "data", "p7_direct_75652.json"), "--out",
                  os.path.join(a.out, "start")], log)
         init = os.path.join(a.out, "start", "solution.json")
@@ -62,7 +66,8 @@ def main():
         else:
             shutil.rmtree(d, ignore_errors=True)
             code, wall = statlin(["continue", PROBLEM, "--param", "eps", "--from", 0.02, "--to",
-                                  to, "--method", "indirect", "--arcs", 20, "--init", init,
+                                  to, "--method", "indirect", "--arcs", 20, "--threads",
+                                  a.threads, "--init", init,
                                   "--max-wall", a.max_wall, "--out", d], log, allow_failure=True)
         legs[leg] = dict(dir=d, exit=code, wall=wall)
         subprocess.run([PY, os.path.join(ROOT, "paper", "plot_path.py"), d, "--out",
@@ -106,7 +111,7 @@ def main():
              "cores%s); nothing typed by hand. From the extremal at eps = 0.02 (20 arcs), "
              "`statlin continue --method indirect` down to 0.005 (%s, %.0f s in its steps) and "
              "up to 0.5 (%s, %.0f s). Each step checked by collocation on %d nodes started "
-             "from its extremal." % (" --reuse" if a.reuse else "", time.time() - t0,
+             "from its extremal." % ("".join(" " + x for x in sys.argv[1:]), time.time() - t0,
                                      os.cpu_count() or 1,
                                      ", the legs reused from an earlier run" if a.reuse else "",
                                      status("down"), legs["down"]["wall"], status("up"),
