@@ -1,7 +1,6 @@
 #include "shooting/shooting_function.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -9,10 +8,10 @@
 #include <functional>
 #include <limits>
 #include <sstream>
-#include <thread>
 #include <utility>
 
 #include "core/errors.hpp"
+#include "core/parallel_for.hpp"
 #include "integrators/sundials_handles.hpp"
 
 namespace statlin {
@@ -108,9 +107,7 @@ struct FlowCallback {
   // factorisations): every arc gives the same bits on any thread.
   void start_branch(const double* Y) {
     u_valid = J_valid = false;
-    d->chord_valid = false;
-    if (local)
-      for (HamiltonianData& dj : *candidate_data) dj.chord_valid = false;
+    d->chord_valid = false;  // (a candidate's is reset before its first ascent)
     h->maximise(Y, Y + ny / 2, u.data(), *d);
     u_at = Eigen::Map<const Eigen::VectorXd>(Y, ny);
     u_valid = true;
@@ -423,31 +420,9 @@ std::unique_ptr<ShootingFunction::Workspace> ShootingFunction::make_workspace() 
 }
 
 // Arc k depends only on the unknowns and its own control warm start, so the
-// arcs run on the workspaces' threads in any order and give the same bits. A
-// failure is reported for the first failing arc, as a serial loop would.
+// arcs run on the workspaces' threads and give the same bits on any number.
 void ShootingFunction::for_each_arc(const std::function<void(int, Workspace&)>& body) {
-  const int T = static_cast<int>(work_.size());
-  if (T == 1) {
-    for (int k = 0; k < K_; ++k) body(k, *work_[0]);
-    return;
-  }
-  std::vector<std::exception_ptr> failed(K_);
-  std::atomic<int> next{0};
-  auto worker = [&](Workspace& w) {
-    for (int k = next++; k < K_; k = next++) {
-      try {
-        body(k, w);
-      } catch (...) {
-        failed[k] = std::current_exception();
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < T; ++t) pool.emplace_back(worker, std::ref(*work_[t]));
-  worker(*work_[0]);
-  for (auto& th : pool) th.join();
-  for (auto& e : failed)
-    if (e) std::rethrow_exception(e);
+  parallel_for(K_, static_cast<int>(work_.size()), [&](int k, int t) { body(k, *work_[t]); });
 }
 
 ShootingFunction::~ShootingFunction() = default;

@@ -118,7 +118,11 @@ class OcpModel final : public Ocp {
           Hm += constraint_hessian(z, u, rho).template bottomRightCorner<NU, NU>();
       }
     } else {
-      Ocp::control_hessian(z, u, a, mu, rho, Huu);
+      // Small and fixed-size: on the stack, as the ascent calls it at every Newton step.
+      Eigen::Matrix<double, NZ + NU, NZ + NU> H;
+      node_hessian(z, u, a, mu, rho, H.data());
+      Eigen::Map<Eigen::Matrix<double, NU, NU>> out(Huu);
+      out = H.template bottomRightCorner<NU, NU>();
     }
   }
 
