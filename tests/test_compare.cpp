@@ -15,8 +15,8 @@ TEST(CompareCommand, AllMethodsOnTheDoubleIntegratorAgreeWithTheClosedForm) {
   // Fixed tf = 1 from (0, 0) to (1, 0): cost 6 exactly (u = 6 - 12 t).
   const st::TempDir tmp;
   const std::string dir = tmp / "cmp";
-  const auto r = st::run_statlin({"compare", "double_integrator", "--nodes", "41", "--out", dir},
-                                 tmp);
+  const auto r =
+      st::run_statlin({"compare", "double_integrator", "--nodes", "41", "--out", dir}, tmp);
   ASSERT_EQ(r.code, 0) << r.err;
   std::ifstream in(dir + "/compare.json");
   const auto j = nlohmann::json::parse(in);
@@ -36,6 +36,36 @@ TEST(CompareCommand, AllMethodsOnTheDoubleIntegratorAgreeWithTheClosedForm) {
   EXPECT_EQ(lines[3].rfind("indirect,1,", 0), 0u);
   for (const char* m : {"direct", "multiple-shooting", "indirect"})
     EXPECT_TRUE(std::filesystem::exists(dir + "/" + m + "/solution.json")) << m;
+}
+
+TEST(CompareCommand, ThreadsGiveTheSameNumbers) {
+  // Every method's threads split work whose results are assembled in order.
+  const st::TempDir tmp;
+  auto run = [&](const char* threads) {
+    const std::string dir = tmp / (std::string("cmp") + threads);
+    const auto r = st::run_statlin({"compare", "double_integrator", "--nodes", "21", "--intervals",
+                                    "8", "--arcs", "4", "--threads", threads, "--out", dir},
+                                   tmp);
+    EXPECT_EQ(r.code, 0) << r.err;
+    std::ifstream in(dir + "/compare.json");
+    return nlohmann::json::parse(in);
+  };
+  const auto one = run("1"), two = run("2");
+  EXPECT_EQ(two.at("threads").get<int>(), 2);
+  ASSERT_EQ(one.at("methods").size(), 3u);
+  ASSERT_EQ(two.at("methods").size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto &a = one.at("methods")[i], &b = two.at("methods")[i];
+    EXPECT_TRUE(b.at("converged").get<bool>()) << b.at("method");
+    EXPECT_EQ(a.at("cost").at("total").get<double>(), b.at("cost").at("total").get<double>())
+        << a.at("method");
+    EXPECT_EQ(a.at("tf").get<double>(), b.at("tf").get<double>()) << a.at("method");
+    EXPECT_EQ(a.at("iterations").get<int>(), b.at("iterations").get<int>()) << a.at("method");
+  }
+  const auto bad = st::run_statlin(
+      {"compare", "double_integrator", "--threads", "0", "--out", tmp / "bad"}, tmp);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--threads"), std::string::npos) << bad.err;
 }
 
 TEST(CompareCommand, AnUnknownMethodIsAnInputError) {

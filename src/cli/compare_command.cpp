@@ -49,7 +49,7 @@ Action add_compare_command(CLI::App& app) {
   struct Args {
     std::string config, out;
     std::vector<std::string> methods{"direct", "multiple-shooting", "indirect"}, overrides;
-    int nodes = 0, intervals = 40, arcs = 1;
+    int nodes = 0, intervals = 40, arcs = 1, threads = 1;
     double max_wall = 600.0;
   };
   auto a = std::make_shared<Args>();
@@ -61,6 +61,9 @@ Action add_compare_command(CLI::App& app) {
   cmd->add_option("--intervals", a->intervals, "multiple-shooting intervals");
   cmd->add_option("--arcs", a->arcs, "indirect: shooting arcs");
   cmd->add_option("--max-wall", a->max_wall, "time limit of each method, s");
+  cmd->add_option("--threads", a->threads,
+                  "threads of each method (collocation: NLP evaluation; multiple shooting: "
+                  "intervals; indirect: arcs); the same numbers for any count");
   cmd->add_option("--set", a->overrides, "override a config key: key=value");
   cmd->add_option("--out", a->out, "output directory")->required();
   return [a] {
@@ -70,11 +73,13 @@ Action add_compare_command(CLI::App& app) {
         throw InputError("--methods: '" + m + "' is not direct, multiple-shooting or indirect");
     if (a->intervals < 2 || a->arcs < 1 || !(a->max_wall > 0))
       throw InputError("--intervals must be >= 2, --arcs >= 1 and --max-wall > 0");
+    if (a->threads < 1) throw InputError("--threads must be at least 1");
     DirectOptions d;
     d.nodes = a->nodes > 0 ? a->nodes : static_cast<int>(problem.config.integer("nodes"));
     if (d.nodes < 3) throw InputError("--nodes must be at least 3");
     d.scheme = collocation_scheme(problem.config, "");
     d.ipopt.max_wall_s = a->max_wall;
+    d.threads = a->threads;
     const std::filesystem::path dir(a->out);
     ensure_directory(a->out);
 
@@ -98,12 +103,14 @@ Action add_compare_command(CLI::App& app) {
         MultipleShootingOptions ms;
         ms.intervals = a->intervals;
         ms.ipopt.max_wall_s = a->max_wall;
+        ms.threads = a->threads;
         const DirectSolution sol = solve_multiple_shooting(problem.ocp, ms, &guess);
         rows.push_back({m, sol, write_solution_files(dir / m, problem, sol)});
       } else {
         IndirectOptions io;
         io.shooting.arcs = a->arcs;
         io.newton.max_wall_s = a->max_wall;
+        io.shooting.threads = a->threads;
         const IndirectSolution is = solve_indirect(problem.ocp, guess_from_direct(direct), io);
         const DirectSolution sol = as_direct_solution(is);
         const nlohmann::json block = indirect_block(problem.ocp, is, "direct (compare)", a->arcs);
@@ -123,6 +130,7 @@ Action add_compare_command(CLI::App& app) {
     nlohmann::json j;
     j["problem"] = problem.entry.name;
     j["config"] = problem.config.to_json();
+    j["threads"] = a->threads;
     j["methods"] = nlohmann::json::array();
     std::printf("%-18s %-5s %12s %16s %10s %10s %12s\n", "method", "conv", "tf (s)", "cost",
                 "iters", "wall (s)", "mean gap");
