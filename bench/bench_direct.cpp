@@ -4,6 +4,8 @@
 // run with --benchmark_repetitions to get a spread.
 #include <benchmark/benchmark.h>
 
+#include <cmath>
+
 #include "direct/collocation.hpp"
 #include "direct/multiple_shooting.hpp"
 #include "registry.hpp"
@@ -17,6 +19,9 @@ void record(benchmark::State& state, const statlin::NlpSummary& last, bool start
   state.counters["iterations"] = last.iterations;
   state.counters["eval_s"] = last.function_eval_s;
   state.counters["ipopt_s"] = last.wall_s - last.function_eval_s;
+  state.counters["ipopt_s/iteration"] =
+      last.iterations > 0 ? (last.wall_s - last.function_eval_s) / last.iterations : std::nan("");
+  state.counters["objective"] = last.objective;  // which local minimum
 }
 
 // A held collocation of `problem` on `nodes` nodes: the start of the refined
@@ -26,21 +31,26 @@ struct CoarseStart {
   statlin::DirectSolution solution;
   statlin::InitialGuess guess;
 };
-CoarseStart coarse_start(const char* problem, int nodes) {
+CoarseStart coarse_start(const char* problem, int nodes, int ordering = 2) {
   CoarseStart c{statlin::load_problem(problem, {}), {}, {}};
   statlin::DirectOptions coarse;
   coarse.nodes = nodes;
+  coarse.ipopt.mumps_pivot_order = ordering;
   coarse.scheme = statlin::Scheme::trapezoidal_hold;
   c.solution = statlin::solve_collocation(c.problem.ocp, coarse);
   c.guess = statlin::initial_guess_from(c.solution);
   return c;
 }
 
-void solve_direct(benchmark::State& state, const char* problem, statlin::Scheme scheme) {
+// `ordering`: MUMPS' fill-reducing ordering (ICNTL(7)): 2 AMF, statlin's
+// default; 3 SCOTCH, faster factorizations (the *_scotch rows, in the same run).
+void solve_direct(benchmark::State& state, const char* problem, statlin::Scheme scheme,
+                  int ordering) {
   const auto p = statlin::load_problem(problem, {});
   statlin::DirectOptions options;
   options.nodes = 150;
   options.scheme = scheme;
+  options.ipopt.mumps_pivot_order = ordering;
   statlin::NlpSummary last;
   for (auto _ : state) {
     const auto sol = statlin::solve_collocation(p.ocp, options);
@@ -54,10 +64,11 @@ void solve_direct(benchmark::State& state, const char* problem, statlin::Scheme 
 // paper's grid from a 40-node solution of the same problem (mesh refinement,
 // as make paper does): the timed solve is the 150-node one; the 40-node
 // solve is set-up, reported as coarse_s. Once more on 2 threads (DirectOptions::threads).
-void solve_refined(benchmark::State& state, const char* problem, int threads) {
-  const CoarseStart c = coarse_start(problem, 40);
+void solve_refined(benchmark::State& state, const char* problem, int threads, int ordering) {
+  const CoarseStart c = coarse_start(problem, 40, ordering);
   statlin::DirectOptions options;
   options.nodes = 150;
+  options.ipopt.mumps_pivot_order = ordering;
   options.scheme = statlin::Scheme::trapezoidal_hold;
   options.threads = threads;  // the same bits for any count
   statlin::NlpSummary last;
@@ -72,28 +83,47 @@ void solve_refined(benchmark::State& state, const char* problem, int threads) {
 }
 
 BENCHMARK_CAPTURE(solve_direct, open_loop_trapezoidal, "powered_descent_open_loop",
-                  statlin::Scheme::trapezoidal)
+                  statlin::Scheme::trapezoidal, 2)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(solve_direct, open_loop_trapezoidal_scotch, "powered_descent_open_loop",
+                  statlin::Scheme::trapezoidal, 3)
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
 BENCHMARK_CAPTURE(solve_direct, open_loop_hermite_simpson, "powered_descent_open_loop",
-                  statlin::Scheme::hermite_simpson)
+                  statlin::Scheme::hermite_simpson, 2)
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
-BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40, "powered_descent_chance", 1)
+BENCHMARK_CAPTURE(solve_direct, open_loop_hermite_simpson_scotch, "powered_descent_open_loop",
+                  statlin::Scheme::hermite_simpson, 3)
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
-BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40_2_threads, "powered_descent_chance", 2)
+BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40, "powered_descent_chance", 1, 2)
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
-BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40, "powered_descent_saturated", 1)
+BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40_2_threads, "powered_descent_chance", 2, 2)
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
-BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40_2_threads, "powered_descent_saturated", 2)
+BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40_scotch, "powered_descent_chance", 1, 3)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40, "powered_descent_saturated", 1, 2)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40_2_threads, "powered_descent_saturated", 2,
+                  2)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40_scotch, "powered_descent_saturated", 1, 3)
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();

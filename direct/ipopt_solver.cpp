@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 
 #include "core/errors.hpp"
@@ -220,9 +221,21 @@ void set_extra_option(Ipopt::IpoptApplication& app, const std::string& entry) {
   }
   if (!ok) throw InputError("IPOPT option '" + name + "' does not take the value '" + value + "'");
 }
+
+// SCOTCH 7 orders on several threads by default, and the orderings then
+// differ from run to run (the same Problem 5 solve took 73, 74 or 75
+// iterations); on one thread they are repeatable bit for bit. SCOTCH reads
+// this variable when MUMPS calls it, so it is set before the first solve,
+// once (setenv is not safe against concurrent getenv).
+void make_scotch_repeatable() {
+  static const bool done = [] { return setenv("SCOTCH_PTHREAD_NUMBER", "1", 1) == 0; }();
+  (void)done;
+}
+
 }  // namespace
 
 NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
+  make_scotch_repeatable();
   NlpResult result;
   double eval_s = 0.0;
   const NlpPoint* warm = nullptr;

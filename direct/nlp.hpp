@@ -52,7 +52,11 @@ struct IpoptOptions {
   // METIS orderings (5) differ from run to run, so two identical solves took
   // 127, 136, 155 or 173 iterations. AMF (2) is repeatable bit for bit and was
   // the fastest of the repeatable ones there (134 iterations, against 151 for
-  // AMD and 369 for QAMD).
+  // AMD and 369 for QAMD). SCOTCH (3) is repeatable too since statlin runs it
+  // on one thread (ipopt_solver.cpp), and its orderings factorize faster (IPOPT's
+  // time per iteration 15-30% lower at 150 nodes, bench_direct), but it is not
+  // the default: the other rounding led Problem 7 from its 40-node start to a
+  // poor local minimum (cost 101729, tf 41.2 s, against 83143 and 28.7 s).
   int mumps_pivot_order = 2;
   // MUMPS' workspace over its own estimate, in percent. IPOPT's default (1000)
   // makes MUMPS allocate and clear eleven times the estimate at every

@@ -517,6 +517,26 @@ TEST(Cli, IpoptOptionIsAppliedLastAndChecked) {
   }
 }
 
+TEST(Cli, ScotchOrderingIsRepeatable) {
+  // SCOTCH 7 orders on several threads unless told otherwise, and its
+  // orderings then vary from run to run (this 40-node solve gave three
+  // different trajectories in four runs before statlin pinned it to one).
+  st::TempDir dir;
+  std::string first;
+  for (int run = 0; run < 3; ++run) {
+    const std::string out = dir / ("run" + std::to_string(run));
+    const auto r = st::run_statlin({"solve", "powered_descent_open_loop", "--nodes", "40",
+                                    "--ipopt-option", "mumps_pivot_order=3", "--out", out},
+                                   dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    const std::string trajectory = st::read_text(out + "/trajectory.csv");
+    if (run == 0)
+      first = trajectory;
+    else
+      EXPECT_EQ(trajectory, first) << "run " << run;
+  }
+}
+
 TEST(Cli, SolverFailureExitCode1AtTime) {
   st::TempDir dir;
   const std::string ref = st::write_reference_control(dir);
