@@ -7,7 +7,19 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
-set(CMAKE_CXX_FLAGS_RELEASE "-O2")
+# -O3 gives the same bits as -O2 (GCC vectorizes element-wise and never
+# reassociates floating point without -ffast-math; checked on collocation,
+# multiple shooting, indirect shooting and Monte Carlo outputs) and runs the
+# AD-heavy indirect method 1.2x faster (Problem 7, bench/README).
+set(CMAKE_CXX_FLAGS_RELEASE "-O3")
+# For this machine's CPU only: another 1.6x on the indirect method, but other
+# last bits than the default build (Eigen's wider vectors reduce in another
+# order, and use FMA), so results committed in the repository come from the
+# default build.
+option(STATLIN_NATIVE "Tune for this machine's CPU (-march=native)" OFF)
+if(STATLIN_NATIVE)
+  add_compile_options(-march=native)
+endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
