@@ -76,8 +76,8 @@ struct FlowCallback {
   std::vector<HamiltonianData>* candidate_data;  // their scratch (and chord factorisations)
   int best_candidate = -1;                       // of the last gap()
   Eigen::VectorXd flow_current, flow_other;
-  std::vector<double> switch_s;  // normalised times of the switches, this evaluation
-  static constexpr int max_switches_per_arc = 400;
+  std::vector<double> switch_s;   // normalised times of the switches, this evaluation
+  int max_switches_per_arc = 50;  // ShootingOptions::max_switches_per_arc
 
   static bool same(const Eigen::VectorXd& a, const double* b) {
     return std::memcmp(a.data(), b, sizeof(double) * a.size()) == 0;
@@ -392,6 +392,8 @@ ShootingFunction::ShootingFunction(std::shared_ptr<const Ocp> ocp, ShootingOptio
 
   if (!(options_.branch_search_interval >= 0.0))
     throw InputError("the branch search interval must not be negative");
+  if (options_.max_switches_per_arc < 0)
+    throw InputError("the largest number of switches per arc must not be negative");
   if (options_.threads < 1) throw InputError("--threads must be at least 1");
   const int workspaces = std::min(options_.threads, K_);
   for (int t = 0; t < workspaces; ++t) work_.push_back(make_workspace());
@@ -408,6 +410,7 @@ std::unique_ptr<ShootingFunction::Workspace> ShootingFunction::make_workspace() 
   c.J.resize(2 * nz_, 2 * nz_);
   c.local = options_.branch_switching && hamiltonian_.has_restarts();
   c.search_interval = options_.branch_search_interval;
+  c.max_switches_per_arc = options_.max_switches_per_arc;
   if (c.local) {
     const int restarts = hamiltonian_.restart_count();
     for (int j = 0; j <= restarts; ++j) w->candidate_data.emplace_back(*ocp_);
@@ -566,8 +569,8 @@ long integrate_arc(const ShootingOptions& options, SUNContext ctx, FlowCallback&
     }
     emit_outputs_to(reached);
     if (flag != CV_ROOT_RETURN) continue;
-    if (++switches > FlowCallback::max_switches_per_arc)
-      throw SolverError("more than " + std::to_string(FlowCallback::max_switches_per_arc) +
+    if (++switches > cb.max_switches_per_arc)
+      throw SolverError("more than " + std::to_string(cb.max_switches_per_arc) +
                         " switches between maxima of H on arc " + std::to_string(request.arc) +
                         " (by t = " + format_time(reached * cb.tf) + " s): chattering?");
     sens_at_switch.resize(ny, Ns);

@@ -72,6 +72,12 @@ struct ShootingOptions {
   // a solution S changes (Problem 7 from its 40-node collocation: a switch
   // 0.05 s later, a pair missed, at 0.002). At its extremals it did not.
   double branch_search_interval = 0.0;
+  // With branch switching: more switches than this on one arc end its
+  // integration with a SolverError (a recoverable failure for the Newton
+  // solver, which shortens its step). Problem 7's extremals switch 3-4 times
+  // on the whole horizon; a Newton trial point at eps = 0.5 chattered between
+  // two maxima, and 400 switches on one arc took most of 900 s.
+  int max_switches_per_arc = 50;
   // Arcs integrated at once (each thread with its own CVODES memory and
   // scratch); the result does not depend on it. At most `arcs` are used.
   int threads = 1;

@@ -433,5 +433,28 @@ TEST(IndirectShooting, SparserBranchSearchFindsTheSameSwitches) {
   }
 }
 
+// A cap on the switches of one arc ends a chattering integration early, as a
+// SolverError naming the arc (what the Newton solver treats as recoverable).
+// Problem 7's extremal switches on some arc, so a cap of 0 must trip there.
+TEST(IndirectShooting, TooManySwitchesOnAnArcEndItsIntegration) {
+  const Problem7Start p7;
+  ShootingOptions capped;
+  capped.arcs = 20;
+  capped.threads = 2;
+  capped.max_switches_per_arc = 0;
+  ShootingFunction f(p7.problem.ocp, capped);
+  Eigen::VectorXd S;
+  try {
+    f.evaluate(p7.unknowns(f, 1.0), S);
+    ADD_FAILURE() << "no SolverError with the cap at 0";
+  } catch (const SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("more than 0 switches between maxima of H on arc"),
+              std::string::npos)
+        << e.what();
+  }
+  capped.max_switches_per_arc = -1;
+  EXPECT_THROW(ShootingFunction(p7.problem.ocp, capped), InputError);
+}
+
 }  // namespace
 }  // namespace statlin
