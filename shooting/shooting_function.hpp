@@ -76,7 +76,7 @@ struct ShootingOptions {
   // integration with a SolverError (a recoverable failure for the Newton
   // solver, which shortens its step). Problem 7's extremals switch 3-4 times
   // on the whole horizon; a Newton trial point at eps = 0.5 chattered between
-  // two maxima, and 400 switches on one arc took most of 900 s.
+  // two maxima, 400 switches on one arc, and its evaluation took minutes.
   int max_switches_per_arc = 50;
   // Arcs integrated at once (each thread with its own CVODES memory and
   // scratch); the result does not depend on it. At most `arcs` are used.
