@@ -12,6 +12,16 @@
 
 namespace {
 
+// MUMPS' fill-reducing orderings compared (ICNTL(7)): statlin's default (AMF)
+// and SCOTCH, faster factorizations (the *_scotch rows, in the same run).
+const int kDefaultOrdering = statlin::IpoptOptions{}.mumps_pivot_order;
+constexpr int kScotch = 3;
+
+// Every solve here runs once per repetition, timed in seconds of wall clock.
+void once_in_seconds(benchmark::internal::Benchmark* b) {
+  b->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+}
+
 // The counters of every solve: converged (and its start too), iterations, and
 // the split of the wall time between our evaluations and IPOPT.
 void record(benchmark::State& state, const statlin::NlpSummary& last, bool start_converged = true) {
@@ -31,7 +41,7 @@ struct CoarseStart {
   statlin::DirectSolution solution;
   statlin::InitialGuess guess;
 };
-CoarseStart coarse_start(const char* problem, int nodes, int ordering = 2) {
+CoarseStart coarse_start(const char* problem, int nodes, int ordering = kDefaultOrdering) {
   CoarseStart c{statlin::load_problem(problem, {}), {}, {}};
   statlin::DirectOptions coarse;
   coarse.nodes = nodes;
@@ -42,8 +52,6 @@ CoarseStart coarse_start(const char* problem, int nodes, int ordering = 2) {
   return c;
 }
 
-// `ordering`: MUMPS' fill-reducing ordering (ICNTL(7)): 2 AMF, statlin's
-// default; 3 SCOTCH, faster factorizations (the *_scotch rows, in the same run).
 void solve_direct(benchmark::State& state, const char* problem, statlin::Scheme scheme,
                   int ordering) {
   const auto p = statlin::load_problem(problem, {});
@@ -83,50 +91,33 @@ void solve_refined(benchmark::State& state, const char* problem, int threads, in
 }
 
 BENCHMARK_CAPTURE(solve_direct, open_loop_trapezoidal, "powered_descent_open_loop",
-                  statlin::Scheme::trapezoidal, 2)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
+                  statlin::Scheme::trapezoidal, kDefaultOrdering)
+    ->Apply(once_in_seconds);
 BENCHMARK_CAPTURE(solve_direct, open_loop_trapezoidal_scotch, "powered_descent_open_loop",
-                  statlin::Scheme::trapezoidal, 3)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
+                  statlin::Scheme::trapezoidal, kScotch)
+    ->Apply(once_in_seconds);
 BENCHMARK_CAPTURE(solve_direct, open_loop_hermite_simpson, "powered_descent_open_loop",
-                  statlin::Scheme::hermite_simpson, 2)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
+                  statlin::Scheme::hermite_simpson, kDefaultOrdering)
+    ->Apply(once_in_seconds);
 BENCHMARK_CAPTURE(solve_direct, open_loop_hermite_simpson_scotch, "powered_descent_open_loop",
-                  statlin::Scheme::hermite_simpson, 3)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
-BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40, "powered_descent_chance", 1, 2)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
-BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40_2_threads, "powered_descent_chance", 2, 2)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
-BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40_scotch, "powered_descent_chance", 1, 3)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
-BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40, "powered_descent_saturated", 1, 2)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
+                  statlin::Scheme::hermite_simpson, kScotch)
+    ->Apply(once_in_seconds);
+BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40, "powered_descent_chance", 1, kDefaultOrdering)
+    ->Apply(once_in_seconds);
+BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40_2_threads, "powered_descent_chance", 2,
+                  kDefaultOrdering)
+    ->Apply(once_in_seconds);
+BENCHMARK_CAPTURE(solve_refined, chance_hold_from_40_scotch, "powered_descent_chance", 1, kScotch)
+    ->Apply(once_in_seconds);
+BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40, "powered_descent_saturated", 1,
+                  kDefaultOrdering)
+    ->Apply(once_in_seconds);
 BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40_2_threads, "powered_descent_saturated", 2,
-                  2)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
-BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40_scotch, "powered_descent_saturated", 1, 3)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
+                  kDefaultOrdering)
+    ->Apply(once_in_seconds);
+BENCHMARK_CAPTURE(solve_refined, saturated_hold_from_40_scotch, "powered_descent_saturated", 1,
+                  kScotch)
+    ->Apply(once_in_seconds);
 
 // Multiple shooting with the difference Hessian on Problem 7, 40 intervals
 // from the 40-node held collocation (as make paper runs it), on 1 and 2
@@ -148,13 +139,9 @@ void solve_shooting(benchmark::State& state, const char* problem, int threads) {
   record(state, last, c.solution.summary.converged);
 }
 BENCHMARK_CAPTURE(solve_shooting, saturated_fd_hessian_40, "powered_descent_saturated", 1)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
+    ->Apply(once_in_seconds);
 BENCHMARK_CAPTURE(solve_shooting, saturated_fd_hessian_40_2_threads, "powered_descent_saturated", 2)
-    ->Unit(benchmark::kSecond)
-    ->Iterations(1)
-    ->UseRealTime();
+    ->Apply(once_in_seconds);
 
 }  // namespace
 

@@ -228,8 +228,7 @@ void set_extra_option(Ipopt::IpoptApplication& app, const std::string& entry) {
 // this variable when MUMPS calls it, so it is set before the first solve,
 // once (setenv is not safe against concurrent getenv).
 void make_scotch_repeatable() {
-  static const bool done = [] { return setenv("SCOTCH_PTHREAD_NUMBER", "1", 1) == 0; }();
-  (void)done;
+  [[maybe_unused]] static const int once = setenv("SCOTCH_PTHREAD_NUMBER", "1", 1);
 }
 
 }  // namespace

@@ -76,8 +76,7 @@ struct FlowCallback {
   std::vector<HamiltonianData>* candidate_data;  // their scratch (and chord factorisations)
   int best_candidate = -1;                       // of the last gap()
   Eigen::VectorXd flow_current, flow_other;
-  std::vector<double> switch_s;   // normalised times of the switches, this evaluation
-  int max_switches_per_arc = 50;  // ShootingOptions::max_switches_per_arc
+  std::vector<double> switch_s;  // normalised times of the switches, this evaluation
 
   static bool same(const Eigen::VectorXd& a, const double* b) {
     return std::memcmp(a.data(), b, sizeof(double) * a.size()) == 0;
@@ -410,7 +409,6 @@ std::unique_ptr<ShootingFunction::Workspace> ShootingFunction::make_workspace() 
   c.J.resize(2 * nz_, 2 * nz_);
   c.local = options_.branch_switching && hamiltonian_.has_restarts();
   c.search_interval = options_.branch_search_interval;
-  c.max_switches_per_arc = options_.max_switches_per_arc;
   if (c.local) {
     const int restarts = hamiltonian_.restart_count();
     for (int j = 0; j <= restarts; ++j) w->candidate_data.emplace_back(*ocp_);
@@ -569,8 +567,8 @@ long integrate_arc(const ShootingOptions& options, SUNContext ctx, FlowCallback&
     }
     emit_outputs_to(reached);
     if (flag != CV_ROOT_RETURN) continue;
-    if (++switches > cb.max_switches_per_arc)
-      throw SolverError("more than " + std::to_string(cb.max_switches_per_arc) +
+    if (++switches > options.max_switches_per_arc)
+      throw SolverError("more than " + std::to_string(options.max_switches_per_arc) +
                         " switches between maxima of H on arc " + std::to_string(request.arc) +
                         " (by t = " + format_time(reached * cb.tf) + " s): chattering?");
     sens_at_switch.resize(ny, Ns);
