@@ -70,12 +70,17 @@ add_library(statlin_core
   src/io/atomic_file.cpp
   src/io/csv.cpp
   src/io/outputs.cpp
+  src/io/solution_file.cpp
+  src/io/control_file.cpp
+  src/solution/solution.cpp
+  src/solvers/newton.cpp
   src/diagnostics/accessibility.cpp
+  src/diagnostics/solution_checks.cpp
 )
 target_include_directories(statlin_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${SUNDIALS_INCLUDE}
   PRIVATE ${TOMLPP_INCLUDE})
 target_link_libraries(statlin_core PUBLIC Eigen3::Eigen Boost::boost nlohmann_json::nlohmann_json
-  ${SUNDIALS_LIBRARIES} Threads::Threads PRIVATE statlin_warnings)
+  ${SUNDIALS_LIBRARIES} Threads::Threads PRIVATE NLopt::nlopt statlin_warnings)
 
 # ---- problems (problems/) -------------------------------------------------------
 add_library(statlin_problems
@@ -87,7 +92,7 @@ add_library(statlin_problems
   problems/registry.cpp
   ${CMAKE_BINARY_DIR}/generated/default_configs.cpp
 )
-target_include_directories(statlin_problems PUBLIC ${CMAKE_SOURCE_DIR}/problems)
+target_include_directories(statlin_problems PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(statlin_problems PUBLIC statlin_core PRIVATE statlin_warnings)
 
 # ---- direct methods (direct/): collocation and multiple shooting, IPOPT ---------
@@ -96,7 +101,6 @@ add_library(statlin_direct
   direct/collocation.cpp
   direct/multiple_shooting.cpp
   direct/relaxation.cpp
-  direct/solution_output.cpp
 )
 target_include_directories(statlin_direct PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(statlin_direct PUBLIC statlin_core PkgConfig::IPOPT
@@ -110,8 +114,7 @@ add_library(statlin_shooting
   shooting/maximum_condition.cpp
 )
 target_include_directories(statlin_shooting PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(statlin_shooting PUBLIC statlin_core statlin_direct
-  PRIVATE NLopt::nlopt statlin_warnings)
+target_link_libraries(statlin_shooting PUBLIC statlin_core PRIVATE statlin_warnings)
 
 # ---- continuation driver (continuation/): paths in one config parameter ----------
 add_library(statlin_continuation continuation/continuation.cpp)
@@ -119,12 +122,21 @@ target_include_directories(statlin_continuation PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(statlin_continuation PUBLIC statlin_shooting statlin_direct
   PRIVATE statlin_warnings)
 
-# ---- command line ----------------------------------------------------------------
-add_executable(statlin src/cli/main.cpp src/cli/commands.cpp src/cli/solution_files.cpp
-  src/cli/accessibility_command.cpp src/cli/continue_command.cpp src/cli/compare_command.cpp
-  src/cli/pmp_command.cpp)
-target_link_libraries(statlin PRIVATE statlin_problems statlin_direct statlin_shooting
-  statlin_continuation CLI11::CLI11 statlin_warnings)
+# ---- library entry points (studies/): solve, simulate, monte_carlo, continue_path, compare
+add_library(statlin_studies
+  studies/solve.cpp
+  studies/compare.cpp
+  studies/solution_files.cpp
+  studies/simulate.cpp
+)
+target_include_directories(statlin_studies PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(statlin_studies PUBLIC statlin_problems statlin_direct statlin_shooting
+  statlin_continuation PRIVATE statlin_warnings)
+
+# ---- command line (cli/) ------------------------------------------------------------
+add_executable(statlin cli/main.cpp cli/commands.cpp cli/accessibility_command.cpp
+  cli/continue_command.cpp cli/compare_command.cpp cli/pmp_command.cpp)
+target_link_libraries(statlin PRIVATE statlin_studies CLI11::CLI11 statlin_warnings)
 
 if(STATLIN_BUILD_TESTS)
   enable_testing()

@@ -5,7 +5,7 @@
 
 #include "integrators/control_law.hpp"
 #include "integrators/cvodes_integrator.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin_bench {
 

@@ -9,7 +9,7 @@
 #include <cstdlib>
 
 #include "continuation/continuation.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 
 namespace {
 

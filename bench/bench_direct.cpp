@@ -8,7 +8,7 @@
 
 #include "direct/collocation.hpp"
 #include "direct/multiple_shooting.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 
 namespace {
 

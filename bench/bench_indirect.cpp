@@ -8,8 +8,8 @@
 #include <benchmark/benchmark.h>
 
 #include "direct/collocation.hpp"
-#include "direct/solution_output.hpp"
-#include "registry.hpp"
+#include "io/solution_file.hpp"
+#include "problems/registry.hpp"
 #include "shooting/indirect_solver.hpp"
 
 namespace {

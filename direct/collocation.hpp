@@ -15,8 +15,8 @@
 #include <vector>
 
 #include "direct/nlp.hpp"
-#include "integrators/control_law.hpp"
 #include "ocp/ocp.hpp"
+#include "solution/solution.hpp"
 
 namespace statlin {
 
@@ -54,42 +54,6 @@ struct DirectOptions {
   std::optional<NlpPoint> warm_start;
 };
 
-// A trajectory to start from: z and u on normalised times s. z is interpolated
-// linearly; u as the solution it came from meant it (a held control stays
-// constant on its interval: averaging two neighbouring held controls of
-// Problem 7, on different branches of the saturation, gives a start that is
-// neither, 1.6e3 from feasible for multiple shooting).
-struct InitialGuess {
-  std::vector<double> s;
-  Eigen::MatrixXd z, u;
-  double tf = 0.0;
-  Interpolation control_interpolation = Interpolation::piecewise_linear;
-};
-
-// The guess at s in [0, 1] (clamped to its range).
-Eigen::VectorXd guess_state(const InitialGuess& guess, double s);
-Eigen::VectorXd guess_control(const InitialGuess& guess, double s);
-
-struct CostSplit {
-  double total = 0, fuel = 0, terminal_cov = 0, running_cov = 0, regularization = 0;
-};
-
-struct DirectSolution {
-  std::string method, scheme;
-  double tf = 0.0;
-  std::vector<double> s;  // nodes (normalised)
-  Eigen::MatrixXd z, u;   // nz x N, nu x N
-  // How u between nodes is meant: linear for collocation, constant on each
-  // interval (u_N repeats u_{N-1}) for the shooting methods.
-  Interpolation control_interpolation = Interpolation::piecewise_linear;
-  Eigen::MatrixXd costate;  // nz x N, in the convention of DESIGN.md §1
-  Eigen::VectorXd costate0;
-  Eigen::MatrixXd path_constraints;  // nc x N at the solution
-  CostSplit cost;
-  NlpSummary summary;
-  NlpPoint nlp;  // the NLP's primal-dual solution (collocation only), for warm starts
-};
-
 // The transcription itself, for tests that check its derivatives against
 // finite differences (a start interpolated from `guess`).
 std::unique_ptr<NlpProblem> make_collocation_nlp(std::shared_ptr<const Ocp> ocp,
@@ -98,20 +62,5 @@ std::unique_ptr<NlpProblem> make_collocation_nlp(std::shared_ptr<const Ocp> ocp,
 
 DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOptions& options,
                                  const InitialGuess* guess = nullptr);
-
-// A solution's trajectory as a start (for another grid or a neighbouring problem).
-InitialGuess initial_guess_from(const DirectSolution& solution);
-
-// The default start: the problem's constant control guess, states integrated
-// under it (or held at z0 where that integration fails), tf = the guess.
-InitialGuess default_initial_guess(std::shared_ptr<const Ocp> ocp, int points);
-
-// Simpson's weights on (start, middle, end) of an interval of unit length, the
-// quadrature of the cost along exact flows (multiple shooting, the chattering check).
-inline constexpr std::array<double, 3> kSimpsonWeights = {1.0 / 6, 4.0 / 6, 1.0 / 6};
-
-// The cost split of a trajectory sampled on `s` with quadrature weights w (sum w = 1).
-CostSplit cost_split(const Ocp& ocp, double tf, const Eigen::MatrixXd& z, const Eigen::MatrixXd& u,
-                     const std::vector<double>& weights);
 
 }  // namespace statlin

@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "core/errors.hpp"
-#include "nlp.hpp"
+#include "direct/nlp.hpp"
 
 namespace statlin {
 
@@ -183,15 +183,6 @@ std::string status_name(Ipopt::ApplicationReturnStatus s) {
 }
 
 }  // namespace
-
-std::string NlpSummary::report() const {
-  std::ostringstream s;
-  s << solver << ": " << termination << " after " << iterations << " iterations, " << wall_s
-    << " s (" << function_eval_s << " s in function and derivative evaluation)\n"
-    << "  objective " << objective << ", constraint violation " << constraint_violation
-    << ", dual infeasibility " << dual_infeasibility;
-  return s.str();
-}
 
 namespace {
 // "name=value" with the type IPOPT registered for name.

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "solution/solution.hpp"
+
 namespace statlin {
 
 class NlpProblem {
@@ -30,12 +32,6 @@ class NlpProblem {
   // Typical magnitudes (IPOPT's user scaling divides by them); empty for none.
   virtual void typical_magnitudes(double& objective, std::vector<double>& x,
                                   std::vector<double>& g) const = 0;
-};
-
-// A primal-dual point of the NLP: x, the constraint multipliers and the bound
-// multipliers, in IPOPT's sign convention.
-struct NlpPoint {
-  Eigen::VectorXd x, lambda, z_lower, z_upper;
 };
 
 struct IpoptOptions {
@@ -77,20 +73,6 @@ struct IpoptOptions {
   // (integer, number, string) is IPOPT's registered one; an unknown name or a
   // value of the wrong type is an InputError naming it.
   std::vector<std::string> extra;
-};
-
-// Ceres-style summary of what the NLP solver did.
-struct NlpSummary {
-  std::string solver = "IPOPT";
-  bool converged = false;
-  std::string termination;  // IPOPT's status
-  int iterations = 0;
-  double wall_s = 0.0;
-  double function_eval_s = 0.0;  // time in our callbacks (the rest is IPOPT's linear algebra)
-  double objective = 0.0;
-  double constraint_violation = 0.0;  // unscaled, max norm
-  double dual_infeasibility = 0.0;    // unscaled, max norm
-  std::string report() const;
 };
 
 struct NlpResult {

@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "diagnostics/accessibility.hpp"
-#include "powered_descent_feedback.hpp"
+#include "problems/powered_descent_feedback.hpp"
 
 namespace statlin {
 

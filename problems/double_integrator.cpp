@@ -1,4 +1,4 @@
-#include "double_integrator.hpp"
+#include "problems/double_integrator.hpp"
 
 #include <limits>
 

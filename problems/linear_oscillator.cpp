@@ -1,4 +1,4 @@
-#include "linear_oscillator.hpp"
+#include "problems/linear_oscillator.hpp"
 
 #include <limits>
 

@@ -1,4 +1,4 @@
-#include "powered_descent.hpp"
+#include "problems/powered_descent.hpp"
 
 #include "core/errors.hpp"
 #include "model/config_matrices.hpp"

@@ -1,4 +1,4 @@
-#include "powered_descent_feedback.hpp"
+#include "problems/powered_descent_feedback.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -23,8 +23,8 @@
 // convert at the mean, and `sde_drift`, `control_norm` take the absolute form.
 #include <cmath>
 
-#include "powered_descent.hpp"
-#include "smooth_saturation.hpp"
+#include "problems/powered_descent.hpp"
+#include "problems/smooth_saturation.hpp"
 
 namespace statlin {
 

@@ -1,4 +1,4 @@
-#include "powered_descent_open_loop.hpp"
+#include "problems/powered_descent_open_loop.hpp"
 
 #include "model/config_matrices.hpp"
 

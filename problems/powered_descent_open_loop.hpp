@@ -3,7 +3,7 @@
 // cost -mu(tf) + tr(Qf P(tf)) + int tr(Q P).
 #include <cmath>
 
-#include "powered_descent.hpp"
+#include "problems/powered_descent.hpp"
 
 namespace statlin {
 

@@ -1,18 +1,18 @@
-#include "registry.hpp"
+#include "problems/registry.hpp"
 
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
-#include "accessibility_sampling.hpp"
 #include "core/errors.hpp"
-#include "default_configs.hpp"
-#include "double_integrator.hpp"
-#include "linear_oscillator.hpp"
 #include "ocp/ocp_model.hpp"
-#include "powered_descent_feedback.hpp"
-#include "powered_descent_open_loop.hpp"
+#include "problems/accessibility_sampling.hpp"
+#include "problems/default_configs.hpp"
+#include "problems/double_integrator.hpp"
+#include "problems/linear_oscillator.hpp"
+#include "problems/powered_descent_feedback.hpp"
+#include "problems/powered_descent_open_loop.hpp"
 
 namespace statlin {
 

@@ -2,8 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 file(GLOB STATLIN_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(statlin_tests ${STATLIN_TEST_SOURCES})
-target_link_libraries(statlin_tests PRIVATE statlin_problems statlin_direct statlin_shooting
-  statlin_continuation GTest::gtest_main statlin_warnings)
+target_link_libraries(statlin_tests PRIVATE statlin_studies GTest::gtest_main statlin_warnings)
 target_compile_definitions(statlin_tests PRIVATE STATLIN_BINARY="$<TARGET_FILE:statlin>"
   STATLIN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(statlin_tests statlin)
@@ -15,3 +14,8 @@ add_test(NAME PaperReducedMatchesTheReference
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/paper/check_reduced.py --bin $<TARGET_FILE:statlin>)
 # COST: ctest -j starts the longest test first instead of last.
 set_tests_properties(PaperReducedMatchesTheReference PROPERTIES TIMEOUT 900 COST 1000)
+
+# The include direction of docs/architecture.md (and the check's own test).
+add_test(NAME Architecture.IncludesFollowTheLayers
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layers_test.py
+  ${CMAKE_SOURCE_DIR})

@@ -22,7 +22,7 @@
 #include "core/derivative_check.hpp"
 #include "core/errors.hpp"
 #include "diagnostics/accessibility.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin {
 namespace {

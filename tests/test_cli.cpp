@@ -12,7 +12,7 @@
 
 #include "cli_run.hpp"
 #include "config/config.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 
 namespace {
 

@@ -9,7 +9,7 @@
 #include "config/config.hpp"
 #include "core/errors.hpp"
 #include "model/config_matrices.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 
 namespace {
 

@@ -12,7 +12,7 @@
 #include "continuation/continuation.hpp"
 #include "core/errors.hpp"
 #include "io/csv.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin {
 namespace {

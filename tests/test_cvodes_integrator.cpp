@@ -28,7 +28,7 @@
 #include "integrators/odeint_integrator.hpp"
 #include "moments/packing.hpp"
 #include "numerics_support.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin {
 namespace {

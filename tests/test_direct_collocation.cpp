@@ -8,9 +8,9 @@
 #include <fstream>
 
 #include "direct/collocation.hpp"
-#include "direct/solution_output.hpp"
-#include "double_integrator.hpp"
-#include "registry.hpp"
+#include "io/solution_file.hpp"
+#include "problems/double_integrator.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin {
 namespace {

@@ -8,9 +8,9 @@
 #include <random>
 
 #include "direct/collocation.hpp"
-#include "direct/solution_output.hpp"
+#include "io/solution_file.hpp"
 #include "moments/packing.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin {
 namespace {

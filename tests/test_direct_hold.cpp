@@ -13,9 +13,9 @@
 #include "cli_run.hpp"
 #include "direct/collocation.hpp"
 #include "direct/multiple_shooting.hpp"
-#include "direct/solution_output.hpp"
-#include "double_integrator.hpp"
-#include "registry.hpp"
+#include "io/solution_file.hpp"
+#include "problems/double_integrator.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin {
 namespace {

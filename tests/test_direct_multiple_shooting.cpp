@@ -12,8 +12,8 @@
 #include "core/derivative_check.hpp"
 #include "direct/collocation.hpp"
 #include "direct/multiple_shooting.hpp"
-#include "double_integrator.hpp"
-#include "registry.hpp"
+#include "problems/double_integrator.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin {
 namespace {

@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 
 #include "direct/collocation.hpp"
-#include "direct/solution_output.hpp"
-#include "registry.hpp"
+#include "io/solution_file.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin {
 namespace {

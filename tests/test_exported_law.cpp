@@ -3,8 +3,8 @@
 // linear interpolation of the exported values.
 #include <gtest/gtest.h>
 
-#include "direct/solution_output.hpp"
-#include "registry.hpp"
+#include "io/solution_file.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin {
 namespace {

@@ -13,7 +13,7 @@
 #include "core/derivative_check.hpp"
 #include "numerics_support.hpp"
 #include "ocp/ocp_model.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 #include "shooting/hamiltonian.hpp"
 #include "shooting/shooting_function.hpp"
 

@@ -10,11 +10,11 @@
 #include <sstream>
 
 #include "core/derivative_check.hpp"
-#include "direct/solution_output.hpp"
-#include "double_integrator.hpp"
+#include "io/solution_file.hpp"
 #include "numerics_support.hpp"
 #include "ocp/ocp_model.hpp"
-#include "registry.hpp"
+#include "problems/double_integrator.hpp"
+#include "problems/registry.hpp"
 #include "shooting/shooting_function.hpp"
 
 namespace statlin {

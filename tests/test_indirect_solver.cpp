@@ -9,9 +9,9 @@
 #include <sstream>
 
 #include "direct/collocation.hpp"
-#include "double_integrator.hpp"
 #include "numerics_support.hpp"
-#include "registry.hpp"
+#include "problems/double_integrator.hpp"
+#include "problems/registry.hpp"
 #include "shooting/indirect_solver.hpp"
 
 namespace statlin {

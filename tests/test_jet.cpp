@@ -23,7 +23,7 @@
 #include "core/derivative_check.hpp"
 #include "core/errors.hpp"
 #include "core/normal_quantile.hpp"
-#include "smooth_saturation.hpp"
+#include "problems/smooth_saturation.hpp"
 
 namespace statlin {
 namespace {

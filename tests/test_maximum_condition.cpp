@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "direct/collocation.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 #include "shooting/indirect_solver.hpp"
 #include "shooting/maximum_condition.hpp"
 

@@ -30,11 +30,11 @@
 #include "core/errors.hpp"
 #include "integrators/control_law.hpp"
 #include "integrators/cvodes_integrator.hpp"
-#include "linear_oscillator.hpp"
 #include "moments/packing.hpp"
 #include "numerics_support.hpp"
 #include "ocp/ocp_model.hpp"
-#include "registry.hpp"
+#include "problems/linear_oscillator.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin {
 namespace {

@@ -15,7 +15,7 @@
 #include "integrators/cvodes_integrator.hpp"
 #include "montecarlo/monte_carlo.hpp"
 #include "montecarlo/random.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 
 namespace {
 

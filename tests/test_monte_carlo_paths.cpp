@@ -13,7 +13,7 @@
 #include "core/errors.hpp"
 #include "integrators/cvodes_integrator.hpp"
 #include "montecarlo/monte_carlo.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 
 namespace {
 

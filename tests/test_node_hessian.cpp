@@ -10,7 +10,7 @@
 
 #include "core/derivative_check.hpp"
 #include "ocp/relaxed_ocp.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin {
 namespace {

@@ -9,8 +9,8 @@
 #include "cli_run.hpp"
 #include "direct/collocation.hpp"
 #include "direct/relaxation.hpp"
-#include "direct/solution_output.hpp"
-#include "registry.hpp"
+#include "io/solution_file.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin {
 namespace {

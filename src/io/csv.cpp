@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 
 #include "core/errors.hpp"
 
@@ -60,21 +61,38 @@ CsvTable read_csv(const std::string& path, bool allow_nan) {
   return table;
 }
 
-std::string format_csv(const std::vector<std::string>& header,
-                       const std::vector<std::vector<double>>& rows) {
-  std::string out;
-  for (std::size_t i = 0; i < header.size(); ++i) out += (i ? "," : "") + header[i];
+namespace {
+std::string csv_table(const std::string* label_column, const std::vector<std::string>* labels,
+                      const std::vector<std::string>& header,
+                      const std::vector<std::vector<double>>& rows) {
+  std::string out = label_column ? *label_column : "";
+  for (std::size_t i = 0; i < header.size(); ++i) out += (i || label_column ? "," : "") + header[i];
   out += "\n";
   char buf[40];
-  for (const auto& row : rows) {
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    if (labels) out += labels->at(r);
+    const auto& row = rows[r];
     for (std::size_t i = 0; i < row.size(); ++i) {
       std::snprintf(buf, sizeof buf, "%.17g", row[i]);
-      if (i) out += ",";
+      if (i || labels) out += ",";
       out += buf;
     }
     out += "\n";
   }
   return out;
+}
+}  // namespace
+
+std::string format_csv(const std::vector<std::string>& header,
+                       const std::vector<std::vector<double>>& rows) {
+  return csv_table(nullptr, nullptr, header, rows);
+}
+
+std::string format_csv(const std::string& label_column, const std::vector<std::string>& labels,
+                       const std::vector<std::string>& header,
+                       const std::vector<std::vector<double>>& rows) {
+  if (labels.size() != rows.size()) throw std::logic_error("format_csv: a label per row");
+  return csv_table(&label_column, &labels, header, rows);
 }
 
 }  // namespace statlin

@@ -20,4 +20,10 @@ CsvTable read_csv(const std::string& path, bool allow_nan = false);
 std::string format_csv(const std::vector<std::string>& header,
                        const std::vector<std::vector<double>>& rows);
 
+// The same with a first column of text: `label_column` in the header, then
+// labels[r] before the numbers of row r.
+std::string format_csv(const std::string& label_column, const std::vector<std::string>& labels,
+                       const std::vector<std::string>& header,
+                       const std::vector<std::vector<double>>& rows);
+
 }  // namespace statlin

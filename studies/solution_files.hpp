@@ -1,18 +1,19 @@
 #pragma once
-// What `solve`, `mc` and `continue` write for one solution: DIR/solution.json,
-// DIR/trajectory.csv and the Monte Carlo files (DESIGN.md §4), each written atomically.
+// What `solve`, `compare` and `continue` write for one solution: DIR/solution.json
+// and DIR/trajectory.csv (docs/file-formats.md), each written atomically; and
+// the starts a stored solution gives each method.
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "direct/collocation.hpp"
-#include "direct/solution_output.hpp"
 #include "integrators/cvodes_integrator.hpp"
-#include "montecarlo/monte_carlo.hpp"
-#include "registry.hpp"
+#include "io/solution_file.hpp"
+#include "problems/registry.hpp"
 #include "shooting/indirect_solver.hpp"
+#include "studies/solve.hpp"
 
-namespace statlin::cli {
+namespace statlin {
 
 // The `indirect` block of solution.json: how the shooting started, its
 // unknowns and residual, the Newton record and the maximum condition checked
@@ -45,18 +46,12 @@ nlohmann::json write_solution_files(const std::filesystem::path& dir,
                                     const nlohmann::json& indirect = nullptr,
                                     const nlohmann::json& extra = nullptr);
 
-// The Monte Carlo check of a stored solution: its law (exported_law: the
-// solver's interpolation) on the true SDE, beside the SL re-integrated by
-// CVODES under the same law; writes mc.json, mc_errors.csv and, with
-// options.paths > 0, samples.csv into `dir`.
-struct MonteCarloFiles {
-  ProblemInstance problem;  // in the exported form
-  MonteCarloResult result;
-  Trajectory sl;
-  nlohmann::json json;
-};
-MonteCarloFiles write_monte_carlo_files(const std::string& solution_path,
-                                        const MonteCarloOptions& options,
-                                        const std::filesystem::path& dir);
+// The files of a solve (studies/solve.hpp): the indirect block when the
+// indirect method ran, the `chattering` block of a relaxed solve.
+nlohmann::json write_solution_files(const std::filesystem::path& dir,
+                                    const ProblemInstance& problem, const Solution& solution);
 
-}  // namespace statlin::cli
+// A relaxed solve's `chattering` block (null when there was no check).
+nlohmann::json chattering_json(const Solution& solution);
+
+}  // namespace statlin

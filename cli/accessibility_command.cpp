@@ -8,7 +8,7 @@
 #include "cli/commands.hpp"
 #include "core/errors.hpp"
 #include "diagnostics/accessibility.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin::cli {
 

@@ -16,16 +16,17 @@
 #include <sstream>
 
 #include "cli/commands.hpp"
-#include "cli/solution_files.hpp"
 #include "continuation/continuation.hpp"
 #include "core/errors.hpp"
-#include "direct/solution_output.hpp"
 #include "integrators/cvodes_integrator.hpp"
 #include "io/atomic_file.hpp"
 #include "io/csv.hpp"
 #include "io/outputs.hpp"
+#include "io/solution_file.hpp"
 #include "montecarlo/monte_carlo.hpp"
-#include "registry.hpp"
+#include "problems/registry.hpp"
+#include "studies/simulate.hpp"
+#include "studies/solution_files.hpp"
 
 namespace statlin::cli {
 
@@ -348,9 +349,9 @@ Action add_continue_command(CLI::App& app) {
             // A failed check is recorded (nan, and the reason in path.log), not
             // a reason to stop the path.
             try {
-              const nlohmann::json m =
-                  write_monte_carlo_files((step_dir / "solution.json").string(), mco, step_dir)
-                      .json;
+              const MonteCarloStudy study = monte_carlo((step_dir / "solution.json").string(), mco);
+              write_monte_carlo_files(step_dir, study);
+              const nlohmann::json& m = study.json;
               row[k + 11] = m.at("max_rel_err_mean").get<double>();
               row[k + 12] = m.at("max_rel_err_cov").get<double>();
             } catch (const SolverError& e) {

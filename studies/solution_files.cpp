@@ -1,14 +1,14 @@
-#include "cli/solution_files.hpp"
+#include "studies/solution_files.hpp"
 
 #include <fstream>
 
 #include "core/errors.hpp"
-#include "direct/solution_output.hpp"
 #include "io/atomic_file.hpp"
 #include "io/outputs.hpp"
+#include "io/solution_file.hpp"
 #include "shooting/maximum_condition.hpp"
 
-namespace statlin::cli {
+namespace statlin {
 
 nlohmann::json indirect_block(std::shared_ptr<const Ocp> ocp, const IndirectSolution& is,
                               const std::string& initialisation, int arcs) {
@@ -122,37 +122,29 @@ nlohmann::json write_solution_files(const std::filesystem::path& dir,
   return j;
 }
 
-MonteCarloFiles write_monte_carlo_files(const std::string& solution_path,
-                                        const MonteCarloOptions& options,
-                                        const std::filesystem::path& dir) {
-  const StoredSolution stored = read_solution(solution_path);
-  if (stored.relaxed)
-    throw InputError(solution_path +
-                     ": a relaxed solution (solve --relaxed): its law chatters between two "
-                     "controls, which the Monte Carlo does not sample (its `chattering` block "
-                     "has the check on the original problem)");
-  const ProblemInstance solver_form = load_problem_from_toml(stored.config_toml, solution_path);
-  MonteCarloFiles f{in_exported_form(solver_form), {}, {}, {}};
-  const Ocp& ocp = *f.problem.ocp;
-  if (stored.law.nu() != ocp.nu()) throw InputError(solution_path + ": control dimension differs");
-  if (stored.guess.z.rows() != ocp.nz())
-    throw InputError(solution_path + ": state dimension differs");
-  const ControlLaw law = exported_law(*solver_form.ocp, stored);
-  f.result = run_monte_carlo(ocp, stored.tf, law, options);
-  IntegratorOptions iopt;
-  iopt.rtol = 1e-10;
-  iopt.atol = 1e-10;
-  CvodesIntegrator integrator(f.problem.ocp, iopt);
-  f.sl = integrator.integrate(ocp.initial_state(), stored.tf, law, uniform_grid(options.outputs));
-  const MomentErrors errors = compare_moments(ocp, f.result, f.sl);
-  f.json = mc_json(ocp, f.result, errors, f.sl);
-  f.json["solution"] = solution_path;
-  ensure_directory(dir.string());
-  write_file_atomically((dir / "mc.json").string(), f.json.dump(2) + "\n");
-  write_file_atomically((dir / "mc_errors.csv").string(), mc_errors_csv(ocp, f.result, errors));
-  if (options.paths > 0)
-    write_file_atomically((dir / "samples.csv").string(), samples_csv(ocp, f.result));
-  return f;
+nlohmann::json chattering_json(const Solution& solution) {
+  if (!solution.chattering_error.empty()) return {{"error", solution.chattering_error}};
+  if (!solution.chattering) return nullptr;
+  const ChatteringCheck& c = *solution.chattering;
+  return {{"pieces", c.pieces},
+          {"switches", c.switches},
+          {"mixed_intervals", c.mixed_intervals},
+          {"cost", cost_json(c.cost)},
+          {"final_mean", to_json_array(c.final_mean)},
+          {"target_miss", c.target_miss}};
 }
 
-}  // namespace statlin::cli
+nlohmann::json write_solution_files(const std::filesystem::path& dir,
+                                    const ProblemInstance& problem, const Solution& solution) {
+  ProblemInstance solved = problem;
+  solved.ocp = solution.ocp;
+  const nlohmann::json indirect =
+      solution.indirect
+          ? indirect_block(solution.ocp, *solution.indirect, solution.initialisation, solution.arcs)
+          : nlohmann::json();
+  nlohmann::json extra;
+  if (const nlohmann::json c = chattering_json(solution); !c.is_null()) extra["chattering"] = c;
+  return write_solution_files(dir, solved, solution.solution, indirect, extra);
+}
+
+}  // namespace statlin

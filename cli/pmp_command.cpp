@@ -11,10 +11,10 @@
 
 #include "cli/commands.hpp"
 #include "core/errors.hpp"
-#include "direct/solution_output.hpp"
 #include "io/atomic_file.hpp"
 #include "io/outputs.hpp"
-#include "registry.hpp"
+#include "io/solution_file.hpp"
+#include "problems/registry.hpp"
 #include "shooting/maximum_condition.hpp"
 
 namespace statlin::cli {

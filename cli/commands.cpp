@@ -1,0 +1,304 @@
+#include "cli/commands.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include "core/errors.hpp"
+#include "io/control_file.hpp"
+#include "io/solution_file.hpp"
+#include "montecarlo/monte_carlo.hpp"
+#include "problems/registry.hpp"
+#include "studies/simulate.hpp"
+#include "studies/solution_files.hpp"
+#include "studies/solve.hpp"
+
+namespace statlin::cli {
+
+namespace {
+
+// The Monte Carlo options shared by `simulate` and `mc`.
+struct MonteCarloArgs {
+  long samples = 0;
+  long long seed = 1;  // signed, so that a negative seed is an error rather than a wrap-around
+  int threads = 1, steps = 10000, outputs = 201;
+  long paths = 0;  // `mc --paths`: samples whose paths go to samples.csv
+};
+
+void add_monte_carlo_options(CLI::App* cmd, MonteCarloArgs& a, bool samples_required) {
+  auto* samples =
+      cmd->add_option("--samples", a.samples,
+                      samples_required ? "Monte Carlo samples" : "Monte Carlo samples (0: none)");
+  if (samples_required) samples->required();
+  cmd->add_option("--seed", a.seed, "Monte Carlo seed (same seed, same numbers, any --threads)");
+  cmd->add_option("--threads", a.threads, "Monte Carlo threads");
+  cmd->add_option("--steps", a.steps, "Euler-Maruyama steps on [0, tf]");
+  cmd->add_option("--outputs", a.outputs, "output times / moment snapshots (uniform in t)");
+}
+
+// Validated before anything is computed or written; `samples` = 0 means no Monte Carlo.
+MonteCarloOptions monte_carlo_options(const MonteCarloArgs& a) {
+  if (a.samples < 0) throw InputError("--samples must not be negative");
+  if (a.seed < 0) throw InputError("--seed must not be negative");
+  MonteCarloOptions options;
+  options.samples = a.samples == 0 ? 2 : a.samples;  // validate the rest even without sampling
+  options.seed = static_cast<std::uint64_t>(a.seed);
+  options.threads = a.threads;
+  options.steps = a.steps;
+  options.outputs = a.outputs;
+  if (a.paths < 0 || (a.samples > 0 && a.paths > a.samples))
+    throw InputError("--paths must be between 0 and --samples (" + std::to_string(a.samples) + ")");
+  options.paths = a.samples > 0 ? a.paths : 0;
+  validate(options);
+  options.samples = a.samples;
+  return options;
+}
+
+struct SolveArgs {
+  std::string config, method = "direct", scheme, init, out;
+  int nodes = 0, max_iter = 3000, print_level = 0, arcs = 1, threads = 1;
+  double max_wall = 600.0, tol = 1e-8;
+  bool lbfgs = false, no_scaling = false, relaxed = false, fd_hessian = false;
+  int chattering_pieces = 8, lbfgs_history = 6;
+  std::vector<std::string> overrides, ipopt_options;
+};
+
+// Flags to options, every flag validated before anything runs.
+SolveOptions solve_options(const SolveArgs& a, const Config& config) {
+  SolveOptions o;
+  const auto method = method_from_name(a.method);
+  if (!method)
+    throw InputError("--method '" + a.method + "' is not available (available: " + kMethodNames +
+                     ")");
+  o.method = *method;
+  const bool shooting = o.method != Method::direct;
+  if (a.arcs < 1) throw InputError("--arcs must be at least 1");
+  // Shooting integrates every interval with sensitivities: 40 intervals unless asked.
+  // The indirect method without --init starts from a collocation on 41 nodes.
+  o.direct.nodes = a.nodes > 0 ? a.nodes
+                   : shooting  ? 41
+                               : static_cast<int>(config.integer("nodes"));
+  if (o.direct.nodes < 3) throw InputError("--nodes must be at least 3");
+  o.direct.scheme = collocation_scheme(config, a.scheme);
+  if (a.threads < 1) throw InputError("--threads must be at least 1");
+  o.direct.threads = a.threads;
+  if (a.max_iter < 0 || !(a.max_wall > 0) || !(a.tol > 0))
+    throw InputError("--max-iter, --max-wall and --tol must be positive");
+  IpoptOptions& ipopt = o.direct.ipopt;
+  ipopt.max_iter = a.max_iter;
+  ipopt.max_wall_s = a.max_wall;
+  ipopt.tol = a.tol;
+  ipopt.exact_hessian = !a.lbfgs;
+  if (a.lbfgs_history < 1) throw InputError("--lbfgs-history must be at least 1");
+  if (a.fd_hessian && o.method != Method::multiple_shooting)
+    throw InputError("--fd-hessian needs --method multiple-shooting");
+  if (a.fd_hessian && a.lbfgs) throw InputError("--fd-hessian and --lbfgs exclude each other");
+  o.difference_hessian = a.fd_hessian;
+  ipopt.lbfgs_history = a.lbfgs_history;
+  ipopt.user_scaling = !a.no_scaling;
+  ipopt.print_level = a.print_level;
+  ipopt.extra = a.ipopt_options;
+  o.indirect.shooting.arcs = a.arcs;
+  o.indirect.shooting.threads = a.threads;
+  o.indirect.newton.max_wall_s = a.max_wall;
+  o.relaxed = a.relaxed;
+  o.chattering_pieces = a.chattering_pieces;
+  if (a.relaxed) {
+    if (o.method != Method::direct) throw InputError("--relaxed needs --method direct");
+    if (a.chattering_pieces < 1) throw InputError("--chattering-pieces must be at least 1");
+    // The relaxed law must be a held control to be realised by chattering.
+    if (!a.scheme.empty() && o.direct.scheme != Scheme::trapezoidal_hold)
+      throw InputError("--relaxed needs --scheme trapezoidal-hold (its default)");
+    o.direct.scheme = Scheme::trapezoidal_hold;
+  }
+  return o;
+}
+
+// --init as a start: the direct methods' guess, and for the indirect method
+// the file's costate (refused without one).
+SolveStart solve_start(const SolveArgs& a, const ProblemInstance& problem, Method method) {
+  SolveStart start;
+  if (a.init.empty()) return start;
+  const StoredSolution stored = read_solution(a.init);
+  start.guess = start_guess(stored, problem.entry.name, *problem.ocp, a.init);
+  if (method == Method::indirect) {
+    if (stored.costate0.size() != problem.ocp->nz())
+      throw InputError(a.init + ": no costate0 to start the indirect method from");
+    start.indirect = indirect_guess(stored, start.guess->u, a.init, a.arcs);
+    start.origin = a.init;
+  }
+  return start;
+}
+
+// What `solve` prints: the solver's report, the cost split and, when it did
+// not converge, where the diagnostics are.
+void report_solve(const Solution& solution, const std::filesystem::path& dir) {
+  const DirectSolution& sol = solution.solution;
+  if (const auto& c = solution.chattering)
+    std::printf(
+        "chattering check (%d pieces per interval, %d switches, %d intervals mixing "
+        "two controls): cost %.10g, target missed by %.3g\n",
+        c->pieces, c->switches, c->mixed_intervals, c->cost.total, c->target_miss);
+  if (!solution.chattering_error.empty())
+    std::cerr << "statlin: the chattering check failed: " << solution.chattering_error << "\n";
+  std::cout << sol.summary.report() << "\n";
+  std::printf(
+      "tf %.6g s, cost %.10g (fuel %.6g, terminal cov %.6g, running cov %.6g, regularization "
+      "%.6g)\n",
+      sol.tf, sol.cost.total, sol.cost.fuel, sol.cost.terminal_cov, sol.cost.running_cov,
+      sol.cost.regularization);
+  if (!sol.summary.converged)
+    std::cerr << "statlin: " << (solution.indirect ? "the shooting" : "the NLP")
+              << " did not converge (" << sol.summary.termination << "); diagnostics in "
+              << (dir / "solution.json").string() << "\n";
+}
+
+// The final standard deviations, SL beside Monte Carlo with its 95% interval.
+void print_final_std(const Ocp& ocp, const Trajectory& sl, const MonteCarloResult& mc) {
+  const Eigen::VectorXd sl_std =
+      ocp.covariance(sl.z.col(sl.z.cols() - 1).data()).diagonal().cwiseMax(0.0).cwiseSqrt();
+  std::cout << "state     SL std        MC std (95% CI)\n";
+  for (int i = 0; i < ocp.nx(); ++i)
+    std::printf("%-8s %12.5g  %12.5g +- %.2g\n", ocp.data().state_names[i].c_str(), sl_std(i),
+                mc.final_std(i), mc.final_std_ci(i));
+}
+
+}  // namespace
+
+Action add_problems_command(CLI::App& app) {
+  auto* cmd = app.add_subcommand("problems",
+                                 "list the built-in problems, their configs and continuable keys");
+  auto name = std::make_shared<std::string>();
+  cmd->add_option("name", *name, "print this problem's default config (TOML)");
+  return [name] {
+    if (!name->empty()) {
+      std::cout << find_problem(*name).default_config;
+      return 0;
+    }
+    for (const auto& e : problem_registry()) {
+      std::cout << e.name << "\n  " << e.summary << "\n  continuable:";
+      for (const auto& k : e.continuable) std::cout << " " << k;
+      const Config c = Config::from_toml(e.default_config, e.name);
+      std::cout << "\n  config keys:";
+      for (const auto& k : c.keys()) std::cout << " " << k;
+      std::cout << "\n  default config: statlin problems " << e.name << "\n";
+    }
+    return 0;
+  };
+}
+
+Action add_simulate_command(CLI::App& app) {
+  struct Args {
+    std::string config, control, out;
+    MonteCarloArgs mc;
+    std::vector<std::string> overrides;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand(
+      "simulate", "integrate the SL moments under a control file, optionally with Monte Carlo");
+  cmd->add_option("config", a->config, "built-in problem name or TOML file")->required();
+  cmd->add_option("--control", a->control, "CSV with header t,<control names>")->required();
+  add_monte_carlo_options(cmd, a->mc, /*samples_required=*/false);
+  cmd->add_option("--set", a->overrides, "override a config key: key=value");
+  cmd->add_option("--out", a->out, "output directory")->required();
+  return [a] {
+    // Everything is validated before the output directory is touched.
+    const MonteCarloOptions options = monte_carlo_options(a->mc);
+    // The control file carries the exported (absolute) parametrisation.
+    const ProblemInstance problem = in_exported_form(load_problem(a->config, a->overrides));
+    const ControlFile control = read_control_file(a->control, *problem.ocp);
+    const Simulation s = simulate(problem.ocp, control.law, control.tf, options);
+    if (s.mc) {
+      print_final_std(*problem.ocp, s.sl, *s.mc);
+      std::printf("max relative error of the SL mean %.3g, covariance %.3g (%ld samples, %.2f s)\n",
+                  s.errors->max_rel_err_mean, s.errors->max_rel_err_cov, options.samples,
+                  s.mc->wall_s);
+    }
+    write_simulation_files(a->out, problem, s);
+    return 0;
+  };
+}
+
+Action add_solve_command(CLI::App& app) {
+  auto a = std::make_shared<SolveArgs>();
+  auto* cmd = app.add_subcommand("solve", "solve the SL optimal control problem");
+  cmd->add_option("config", a->config, "built-in problem name or TOML file")->required();
+  cmd->add_option(
+      "--method", a->method,
+      "direct (collocation) | indirect (Pontryagin shooting, KINSOL) | multiple-shooting "
+      "(CVODES + IPOPT) | single-shooting (CVODES + NLopt SLSQP)");
+  cmd->add_option("--nodes", a->nodes,
+                  "grid nodes (default: the config's `nodes`; 41 for shooting)");
+  cmd->add_option(
+      "--scheme", a->scheme,
+      std::string(kSchemeNames) + " (default: the config's `scheme`, else trapezoidal)");
+  cmd->add_option("--arcs", a->arcs, "indirect: shooting arcs K (1: single shooting)");
+  cmd->add_option("--init", a->init, "start from a solution.json");
+  cmd->add_option("--max-iter", a->max_iter, "NLP iteration limit");
+  cmd->add_option("--max-wall", a->max_wall, "NLP time limit in seconds");
+  cmd->add_option("--threads", a->threads,
+                  "collocation: threads evaluating the NLP; multiple shooting: threads "
+                  "integrating the intervals; indirect: threads integrating the arcs (the "
+                  "same numbers for any count)");
+  cmd->add_option("--tol", a->tol, "NLP tolerance");
+  cmd->add_flag("--lbfgs", a->lbfgs,
+                "L-BFGS Hessian approximation instead of the exact AD Hessian");
+  cmd->add_flag("--fd-hessian", a->fd_hessian,
+                "multiple shooting: the Lagrangian Hessian by forward differences of the exact "
+                "sensitivity gradient instead of L-BFGS (one sensitivity integration per "
+                "variable of an interval per iteration)");
+  cmd->add_option("--lbfgs-history", a->lbfgs_history,
+                  "L-BFGS (--lbfgs, and always for multiple shooting): correction pairs kept");
+  cmd->add_flag("--no-scaling", a->no_scaling, "IPOPT's gradient-based scaling instead of ours");
+  cmd->add_option("--print-level", a->print_level, "IPOPT print level (0-12)");
+  cmd->add_option("--ipopt-option", a->ipopt_options,
+                  "a further IPOPT option, name=value (repeatable; applied last)");
+  cmd->add_flag("--relaxed", a->relaxed,
+                "direct: the relaxed problem, controls (u_a, u_b, alpha) with the weighted "
+                "dynamics of chattering between them (a diagnostic: --init takes an original "
+                "solution)");
+  cmd->add_option("--chattering-pieces", a->chattering_pieces,
+                  "--relaxed: blocks per interval of the chattering control that checks the "
+                  "relaxed solution on the original problem");
+  cmd->add_option("--set", a->overrides, "override a config key: key=value");
+  cmd->add_option("--out", a->out, "output directory")->required();
+  return [a] {
+    ProblemInstance problem = load_problem(a->config, a->overrides);
+    // solution.json's config records the grid actually used.
+    if (a->nodes > 0) problem.config.apply_override("nodes=" + std::to_string(a->nodes));
+    const SolveOptions options = solve_options(*a, problem.config);
+    const SolveStart start = solve_start(*a, problem, options.method);
+    const Solution solution = solve(problem.ocp, options, start);
+    const std::filesystem::path dir(a->out);
+    write_solution_files(dir, problem, solution);
+    report_solve(solution, dir);
+    return solution.converged() ? 0 : 1;
+  };
+}
+
+Action add_mc_command(CLI::App& app) {
+  struct Args {
+    std::string solution, out;
+    MonteCarloArgs mc;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand("mc", "Monte Carlo of a solution's control law on the true SDE");
+  cmd->add_option("solution", a->solution, "solution.json")->required();
+  add_monte_carlo_options(cmd, a->mc, /*samples_required=*/true);
+  cmd->add_option("--paths", a->mc.paths,
+                  "record the first K samples' states and control norm at every output time "
+                  "in samples.csv (0..samples)");
+  cmd->add_option("--out", a->out, "output directory")->required();
+  return [a] {
+    const MonteCarloOptions options = monte_carlo_options(a->mc);
+    if (options.samples == 0) throw InputError("--samples must be at least 2");
+    const MonteCarloStudy study = monte_carlo(a->solution, options);
+    write_monte_carlo_files(a->out, study);
+    print_final_std(*study.problem.ocp, study.sl, study.result);
+    return 0;
+  };
+}
+
+}  // namespace statlin::cli

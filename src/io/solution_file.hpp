@@ -1,0 +1,24 @@
+#pragma once
+// solution.json and trajectory.csv for a solved OCP (docs/file-formats.md):
+// writing them from a solution and its checks, reading them back.
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "diagnostics/solution_checks.hpp"
+#include "ocp/ocp.hpp"
+#include "solution/solution.hpp"
+
+namespace statlin {
+
+nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& solution,
+                             const SolutionChecks& checks, const std::string& problem,
+                             const nlohmann::json& config, const std::string& config_toml);
+
+// The cost split as solution.json writes it (DESIGN.md §4).
+nlohmann::json cost_json(const CostSplit& cost);
+
+std::string solution_trajectory_csv(const Ocp& ocp, const DirectSolution& solution);
+
+StoredSolution read_solution(const std::string& path);
+
+}  // namespace statlin
