@@ -128,6 +128,7 @@ add_library(statlin_studies
   studies/compare.cpp
   studies/solution_files.cpp
   studies/simulate.cpp
+  studies/continue_path.cpp
 )
 target_include_directories(statlin_studies PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(statlin_studies PUBLIC statlin_problems statlin_direct statlin_shooting
