@@ -65,6 +65,7 @@ add_library(statlin_core
   src/ocp/relaxed_ocp.cpp
   src/integrators/control_law.cpp
   src/integrators/cvodes_integrator.cpp
+  src/integrators/cvodes_setup.cpp
   src/integrators/odeint_integrator.cpp
   src/montecarlo/monte_carlo.cpp
   src/io/atomic_file.cpp

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <functional>
@@ -12,6 +11,7 @@
 
 #include "core/errors.hpp"
 #include "core/parallel_for.hpp"
+#include "integrators/cvodes_setup.hpp"
 #include "integrators/sundials_handles.hpp"
 
 namespace statlin {
@@ -307,15 +307,6 @@ bool switch_branch(FlowCallback& c, double s, const double* Y, Eigen::MatrixXd& 
   return true;
 }
 
-void error_handler(int, const char* module, const char* function, char* msg, void* user) {
-  auto& c = *static_cast<FlowCallback*>(user);
-  c.cvodes_message = std::string(module) + "/" + function + ": " + msg;
-}
-
-void check(int flag, const char* call) {
-  if (flag < 0) throw SolverError(std::string("CVODES set-up failed in ") + call);
-}
-
 }  // namespace
 
 struct ShootingFunction::Workspace {
@@ -479,50 +470,42 @@ void ShootingFunction::set_typical_magnitudes(const Eigen::VectorXd& x) {
 
 namespace {
 
-// Integrates one arc with CVODES (handles created in order, destroyed in reverse).
+// Integrates one arc with CVODES, set up as every statlin integration is
+// (integrators/cvodes_setup.hpp), plus the branch-switching event.
 long integrate_arc(const ShootingOptions& options, SUNContext ctx, FlowCallback& cb,
                    const Eigen::VectorXd& typical_y, Eigen::VectorXd& Y, Eigen::MatrixXd& S,
                    std::vector<double> pbar, const ArcRequest& request) {
   const int ny = static_cast<int>(Y.size());
   const int Ns = static_cast<int>(S.cols());
-  sundials::Vector y = sundials::make_vector(ny, ctx);
-  Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(y.get()), ny) = Y;
-  sundials::VectorArray yS(Ns, y.get());
-  for (int i = 0; i < Ns; ++i)
-    Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(yS[i]), ny) = S.col(i);
-  sundials::Vector atol = sundials::make_vector(ny, ctx);
-  sundials::VectorArray sens_atol;
-  Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(atol.get()), ny) = options.atol * typical_y;
-  sundials::Matrix A(SUNDenseMatrix(ny, ny, ctx));
-  sundials::LinearSolver LS(SUNLinSol_Dense(y.get(), A.get(), ctx));
-  sundials::CvodeMemory cvode(CVodeCreate(options.bdf ? CV_BDF : CV_ADAMS, ctx));
-  void* mem = cvode.get();
-  check(CVodeInit(mem, flow_rhs, request.s0, y.get()), "CVodeInit");
-  check(CVodeSetUserData(mem, &cb), "CVodeSetUserData");
-  check(CVodeSetErrHandlerFn(mem, error_handler, &cb), "CVodeSetErrHandlerFn");
-  check(CVodeSVtolerances(mem, options.rtol, atol.get()), "CVodeSVtolerances");
-  check(CVodeSetLinearSolver(mem, LS.get(), A.get()), "CVodeSetLinearSolver");
-  check(CVodeSetJacFn(mem, flow_jac), "CVodeSetJacFn");
-  check(CVodeSetMaxNumSteps(mem, options.max_steps), "CVodeSetMaxNumSteps");
-  check(CVodeSetStopTime(mem, request.s1), "CVodeSetStopTime");
+  sundials::CvodesCallbacks callbacks;
+  callbacks.rhs = flow_rhs;
+  callbacks.jacobian = flow_jac;
+  callbacks.sensitivity_rhs = flow_sens_rhs;
+  callbacks.user_data = &cb;
+  callbacks.message = &cb.cvodes_message;
+  sundials::CvodesSettings settings;
+  settings.bdf = options.bdf;
+  settings.rtol = options.rtol;
+  settings.atol_vector = options.atol * typical_y;
+  settings.max_steps = options.max_steps;
+  settings.pbar = pbar.data();
   if (Ns > 0) {
-    check(CVodeSensInit(mem, Ns, CV_STAGGERED, flow_sens_rhs, yS.get()), "CVodeSensInit");
-    check(CVodeSetSensParams(mem, nullptr, pbar.data(), nullptr), "CVodeSetSensParams");
     // abstol of sensitivity i: sensitivity_rtol times the state's typical
     // magnitudes over the unknown's (CVODES' own EE rule, at the looser tolerance).
-    sens_atol = sundials::VectorArray(Ns, y.get());
+    settings.sensitivity_rtol = options.sensitivity_rtol;
+    settings.sensitivity_atol.resize(ny, Ns);
     for (int i = 0; i < Ns; ++i)
-      Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(sens_atol[i]), ny) =
-          (options.sensitivity_rtol / pbar[i]) * typical_y;
-    check(CVodeSensSVtolerances(mem, options.sensitivity_rtol, sens_atol.get()),
-          "CVodeSensSVtolerances");
-    check(CVodeSetSensErrCon(mem, SUNTRUE), "CVodeSetSensErrCon");
+      settings.sensitivity_atol.col(i) = (options.sensitivity_rtol / pbar[i]) * typical_y;
   }
+  sundials::Cvodes cvodes(ctx, callbacks, settings, request.s0, Y, S);
+  void* mem = cvodes.mem();
+  N_Vector y = cvodes.y();
+  sundials::check_cvodes(CVodeSetStopTime(mem, request.s1), "CVodeSetStopTime");
   if (cb.local) {
-    check(CVodeRootInit(mem, 1, branch_gap), "CVodeRootInit");
+    sundials::check_cvodes(CVodeRootInit(mem, 1, branch_gap), "CVodeRootInit");
     int falling = -1;  // only where another maximum overtakes the current one
-    check(CVodeSetRootDirection(mem, &falling), "CVodeSetRootDirection");
-    check(CVodeSetNoInactiveRootWarn(mem), "CVodeSetNoInactiveRootWarn");
+    sundials::check_cvodes(CVodeSetRootDirection(mem, &falling), "CVodeSetRootDirection");
+    sundials::check_cvodes(CVodeSetNoInactiveRootWarn(mem), "CVodeSetNoInactiveRootWarn");
   }
   cb.failure.clear();
   cb.failure_s = std::nan("");
@@ -533,7 +516,6 @@ long integrate_arc(const ShootingOptions& options, SUNContext ctx, FlowCallback&
   // search for other maxima) is evaluated, are those of an integration
   // without outputs, and the extremal has the switches of S.
   int switches = 0;
-  long steps = 0;
   Eigen::MatrixXd sens_at_switch;
   sundials::Vector y_out = sundials::make_vector(ny, ctx);
   std::size_t next_output = 0;
@@ -543,22 +525,20 @@ long integrate_arc(const ShootingOptions& options, SUNContext ctx, FlowCallback&
       if (!request.at_output) continue;
       const double target = request.outputs[next_output];
       if (target == reached) {
-        request.at_output(target, N_VGetArrayPointer(y.get()));
+        request.at_output(target, N_VGetArrayPointer(y));
       } else {
-        check(CVodeGetDky(mem, target, 0, y_out.get()), "CVodeGetDky");
+        sundials::check_cvodes(CVodeGetDky(mem, target, 0, y_out.get()), "CVodeGetDky");
         request.at_output(target, N_VGetArrayPointer(y_out.get()));
       }
     }
   };
   for (realtype reached = request.s0; reached < request.s1;) {
-    const int flag = CVode(mem, request.s1, y.get(), &reached, CV_ONE_STEP);
+    const int flag = CVode(mem, request.s1, y, &reached, CV_ONE_STEP);
     if (cb.fatal) std::rethrow_exception(std::exchange(cb.fatal, nullptr));
     if (flag < 0) {
       std::ostringstream msg;
-      char* name = CVodeGetReturnFlagName(flag);  // malloc'ed by SUNDIALS: ours to free
       msg << "CVODES failed on arc " << request.arc << " at t = " << format_time(reached * cb.tf)
-          << " s: " << name;
-      std::free(name);
+          << " s: " << sundials::cvodes_flag_name(flag);
       if (!cb.failure.empty())
         msg << " (at t = " << format_time(cb.failure_s * cb.tf) << " s: " << cb.failure << ")";
       else if (!cb.cvodes_message.empty())
@@ -572,38 +552,27 @@ long integrate_arc(const ShootingOptions& options, SUNContext ctx, FlowCallback&
                         " switches between maxima of H on arc " + std::to_string(request.arc) +
                         " (by t = " + format_time(reached * cb.tf) + " s): chattering?");
     sens_at_switch.resize(ny, Ns);
-    if (Ns > 0) {
-      realtype at;
-      check(CVodeGetSens(mem, &at, yS.get()), "CVodeGetSens");
-      for (int i = 0; i < Ns; ++i)
-        sens_at_switch.col(i) = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(yS[i]), ny);
-    }
+    cvodes.get_sensitivities();
+    for (int i = 0; i < Ns; ++i)
+      sens_at_switch.col(i) =
+          Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(cvodes.yS(i)), ny);
     try {
       // false: CVODES goes on from the event, as it would have.
-      if (!switch_branch(cb, reached, N_VGetArrayPointer(y.get()), sens_at_switch)) continue;
+      if (!switch_branch(cb, reached, N_VGetArrayPointer(y), sens_at_switch)) continue;
     } catch (const ControlMaximisationError& e) {
       throw SolverError("at a branch switch at t = " + format_time(reached * cb.tf) +
                         " s: " + e.what());
     }
     for (int i = 0; i < Ns; ++i)
-      Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(yS[i]), ny) = sens_at_switch.col(i);
-    long nst = 0;
-    CVodeGetNumSteps(mem, &nst);  // CVodeReInit sets it to 0
-    steps += nst;
-    check(CVodeReInit(mem, reached, y.get()), "CVodeReInit");
-    if (Ns > 0) check(CVodeSensReInit(mem, CV_STAGGERED, yS.get()), "CVodeSensReInit");
-    check(CVodeSetStopTime(mem, request.s1), "CVodeSetStopTime");
+      Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(cvodes.yS(i)), ny) = sens_at_switch.col(i);
+    cvodes.restart(reached);
+    sundials::check_cvodes(CVodeSetStopTime(mem, request.s1), "CVodeSetStopTime");
   }
-  Y = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(y.get()), ny);
-  if (Ns > 0) {
-    realtype reached;
-    check(CVodeGetSens(mem, &reached, yS.get()), "CVodeGetSens");
-    for (int i = 0; i < Ns; ++i)
-      S.col(i) = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(yS[i]), ny);
-  }
-  long nst = 0;
-  CVodeGetNumSteps(mem, &nst);
-  return steps + nst;
+  Y = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(y), ny);
+  cvodes.get_sensitivities();
+  for (int i = 0; i < Ns; ++i)
+    S.col(i) = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(cvodes.yS(i)), ny);
+  return cvodes.steps();
 }
 
 }  // namespace

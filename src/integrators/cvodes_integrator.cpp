@@ -1,11 +1,11 @@
 #include "integrators/cvodes_integrator.hpp"
 
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 #include <sstream>
 
 #include "core/errors.hpp"
+#include "integrators/cvodes_setup.hpp"
 #include "integrators/sundials_handles.hpp"
 
 namespace statlin {
@@ -97,15 +97,6 @@ int sensitivity_rhs(int Ns, realtype s, N_Vector y, N_Vector, N_Vector* yS, N_Ve
   return 0;
 }
 
-void error_handler(int, const char* module, const char* function, char* msg, void* user) {
-  auto& d = *static_cast<CallbackData*>(user);
-  d.cvodes_message = std::string(module) + "/" + function + ": " + msg;
-}
-
-void check(int flag, const char* call) {
-  if (flag < 0) throw SolverError(std::string("CVODES set-up failed in ") + call);
-}
-
 }  // namespace
 
 struct CvodesIntegrator::Workspace {
@@ -177,44 +168,31 @@ Trajectory CvodesIntegrator::integrate(const Eigen::VectorXd& z0, double tf, con
   data.Fz.resize(static_cast<std::size_t>(n) * n);
   data.Fu.resize(static_cast<std::size_t>(n) * ocp.nu());
 
-  // Handles in creation order; destroyed in reverse.
-  SUNContext ctx = work_->context;
-  sundials::Vector y = sundials::make_vector(n, ctx);
-  Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(y.get()), n) = z0;
-  sundials::VectorArray yS(Ns, y.get());
-  for (int i = 0; i < Ns; ++i) {
-    N_VConst(0.0, yS[i]);
-    if (data.kind[i] == CallbackData::Kind::initial) N_VGetArrayPointer(yS[i])[data.index[i]] = 1.0;
-  }
-  sundials::Matrix A(SUNDenseMatrix(n, n, ctx));
-  sundials::LinearSolver LS(SUNLinSol_Dense(y.get(), A.get(), ctx));
-  sundials::Vector atol;
-  sundials::CvodeMemory cvode(CVodeCreate(options_.bdf ? CV_BDF : CV_ADAMS, ctx));
-  void* mem = cvode.get();
-
-  check(CVodeInit(mem, rhs, 0.0, y.get()), "CVodeInit");
-  check(CVodeSetUserData(mem, &data), "CVodeSetUserData");
-  check(CVodeSetErrHandlerFn(mem, error_handler, &data), "CVodeSetErrHandlerFn");
-  if (options_.atol_vector.size() > 0) {
-    if (options_.atol_vector.size() != n) throw InputError("atol_vector has the wrong size");
-    atol = sundials::make_vector(n, ctx);
-    Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(atol.get()), n) = options_.atol_vector;
-    check(CVodeSVtolerances(mem, options_.rtol, atol.get()), "CVodeSVtolerances");
-  } else {
-    check(CVodeSStolerances(mem, options_.rtol, options_.atol), "CVodeSStolerances");
-  }
-  check(CVodeSetLinearSolver(mem, LS.get(), A.get()), "CVodeSetLinearSolver");
-  check(CVodeSetJacFn(mem, jacobian), "CVodeSetJacFn");
-  check(CVodeSetMaxNumSteps(mem, options_.max_steps), "CVodeSetMaxNumSteps");
-  if (Ns > 0) {
-    const bool ad = options_.sensitivity_rhs == SensitivityRhs::automatic_differentiation;
-    check(CVodeSensInit(mem, Ns, CV_STAGGERED, ad ? sensitivity_rhs : nullptr, yS.get()),
-          "CVodeSensInit");
-    check(CVodeSetSensParams(mem, data.p.data(), pbar.data(), plist.data()), "CVodeSetSensParams");
-    check(CVodeSensEEtolerances(mem), "CVodeSensEEtolerances");
-    check(CVodeSetSensErrCon(mem, options_.sensitivity_error_control ? SUNTRUE : SUNFALSE),
-          "CVodeSetSensErrCon");
-  }
+  if (options_.atol_vector.size() > 0 && options_.atol_vector.size() != n)
+    throw InputError("atol_vector has the wrong size");
+  Eigen::MatrixXd S0 = Eigen::MatrixXd::Zero(n, Ns);
+  for (int i = 0; i < Ns; ++i)
+    if (data.kind[i] == CallbackData::Kind::initial) S0(data.index[i], i) = 1.0;
+  sundials::CvodesCallbacks callbacks;
+  callbacks.rhs = rhs;
+  callbacks.jacobian = jacobian;
+  if (options_.sensitivity_rhs == SensitivityRhs::automatic_differentiation)
+    callbacks.sensitivity_rhs = sensitivity_rhs;
+  callbacks.user_data = &data;
+  callbacks.message = &data.cvodes_message;
+  sundials::CvodesSettings settings;
+  settings.bdf = options_.bdf;
+  settings.rtol = options_.rtol;
+  settings.atol = options_.atol;
+  settings.atol_vector = options_.atol_vector;
+  settings.max_steps = options_.max_steps;
+  settings.p = data.p.data();
+  settings.pbar = pbar.data();
+  settings.plist = plist.data();
+  settings.sensitivity_error_control = options_.sensitivity_error_control;
+  sundials::Cvodes cvodes(work_->context, callbacks, settings, 0.0, z0, S0);
+  void* mem = cvodes.mem();
+  N_Vector y = cvodes.y();
 
   Trajectory out;
   out.tf = tf;
@@ -226,11 +204,12 @@ Trajectory CvodesIntegrator::integrate(const Eigen::VectorXd& z0, double tf, con
 
   double s_now = 0.0;
   auto record = [&](int i) {
-    out.z.col(i) = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(y.get()), n);
+    out.z.col(i) = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(y), n);
     const int k = law.interval_of(output_s[i]);
     law.evaluate(output_s[i], k, data.p.data(), out.u.col(i).data());
     for (int j = 0; j < Ns; ++j)
-      out.sensitivity[i].col(j) = Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(yS[j]), n);
+      out.sensitivity[i].col(j) =
+          Eigen::Map<const Eigen::VectorXd>(N_VGetArrayPointer(cvodes.yS(j)), n);
   };
   auto advance = [&](double target) {
     if (target <= s_now) return;
@@ -242,12 +221,10 @@ Trajectory CvodesIntegrator::integrate(const Eigen::VectorXd& z0, double tf, con
       return;
     }
     realtype reached = s_now;
-    const int flag = CVode(mem, target, y.get(), &reached, CV_NORMAL);
+    const int flag = CVode(mem, target, y, &reached, CV_NORMAL);
     if (flag < 0) {
       std::ostringstream msg;
-      char* flag_name = CVodeGetReturnFlagName(flag);  // malloc'ed by SUNDIALS: ours to free
-      msg << "CVODES failed at t = " << reached * tf << " s: " << flag_name;
-      std::free(flag_name);
+      msg << "CVODES failed at t = " << reached * tf << " s: " << sundials::cvodes_flag_name(flag);
       if (std::isfinite(data.nonfinite_at))
         msg << " (the right-hand side is not finite at t = " << data.nonfinite_at * tf << " s)";
       else if (!data.cvodes_message.empty())
@@ -256,14 +233,8 @@ Trajectory CvodesIntegrator::integrate(const Eigen::VectorXd& z0, double tf, con
     }
     // A non-finite right-hand side that CVODES recovered from is not the cause of a later failure.
     data.nonfinite_at = std::nan("");
-    if (Ns > 0) CVodeGetSens(mem, &reached, yS.get());
+    cvodes.get_sensitivities();
     s_now = target;
-  };
-
-  auto count_steps = [&] {
-    long steps = 0;
-    CVodeGetNumSteps(mem, &steps);
-    out.steps += steps;
   };
   const double s_last = output_s.back();
   const int K = law.num_intervals();
@@ -271,7 +242,7 @@ Trajectory CvodesIntegrator::integrate(const Eigen::VectorXd& z0, double tf, con
   for (int k = 0; k < K && next < M; ++k) {
     data.interval = k;
     const double s_end = k == K - 1 ? std::max(1.0, s_last) : law.knots[k + 1];
-    check(CVodeSetStopTime(mem, s_end), "CVodeSetStopTime");
+    sundials::check_cvodes(CVodeSetStopTime(mem, s_end), "CVodeSetStopTime");
     while (next < M && (output_s[next] <= s_end || k == K - 1)) {
       advance(output_s[next]);
       record(next);
@@ -281,11 +252,9 @@ Trajectory CvodesIntegrator::integrate(const Eigen::VectorXd& z0, double tf, con
     advance(s_end);
     // The right-hand side jumps (piecewise-constant controls) or kinks at a
     // knot: restart the multistep history there instead of stepping across.
-    count_steps();
-    check(CVodeReInit(mem, s_end, y.get()), "CVodeReInit");
-    if (Ns > 0) check(CVodeSensReInit(mem, CV_STAGGERED, yS.get()), "CVodeSensReInit");
+    cvodes.restart(s_end);
   }
-  count_steps();
+  out.steps = cvodes.steps();
   return out;
 }
 

@@ -2,7 +2,8 @@
 // RAII owners of every SUNDIALS handle statlin uses. This is the only file
 // that calls a SUNDIALS *Free / *Destroy function. Declare owners in creation
 // order (context first): members are destroyed in reverse, which is the order
-// SUNDIALS requires.
+// SUNDIALS requires. Also the two pieces of glue that CVODES and KINSOL share:
+// the error handler and the copy of a malloc'ed flag name.
 #include <cvodes/cvodes.h>
 #include <kinsol/kinsol.h>
 #include <nvector/nvector_serial.h>
@@ -10,8 +11,10 @@
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
+#include <cstdlib>
 #include <memory>
 #include <stdexcept>
+#include <string>
 
 namespace statlin::sundials {
 
@@ -109,5 +112,22 @@ class KinsolMemory {
  private:
   void* mem_;
 };
+
+// A CVODES or KINSOL error handler (CVErrHandlerFn, KINErrHandlerFn): stores
+// "module/function: message" in the std::string that `message` points to,
+// registered as the handler's own data (not the callbacks' user data).
+inline void record_message(int, const char* module, const char* function, char* msg,
+                           void* message) {
+  if (message != nullptr)
+    *static_cast<std::string*>(message) = std::string(module) + "/" + function + ": " + msg;
+}
+
+// The text of a *GetReturnFlagName result, which SUNDIALS malloc's and the
+// caller frees; `fallback` where SUNDIALS returns none.
+inline std::string take_flag_name(char* name, const std::string& fallback) {
+  std::string out = name != nullptr ? name : fallback;
+  std::free(name);
+  return out;
+}
 
 }  // namespace statlin::sundials

@@ -64,7 +64,9 @@ CsvTable read_csv(const std::string& path, bool allow_nan) {
 namespace {
 std::string csv_table(const std::string* label_column, const std::vector<std::string>* labels,
                       const std::vector<std::string>& header,
-                      const std::vector<std::vector<double>>& rows) {
+                      const std::vector<std::vector<double>>& rows, int significant_digits) {
+  if (significant_digits < 1 || significant_digits > 17)
+    throw std::logic_error("format_csv: 1 to 17 significant digits");
   std::string out = label_column ? *label_column : "";
   for (std::size_t i = 0; i < header.size(); ++i) out += (i || label_column ? "," : "") + header[i];
   out += "\n";
@@ -73,7 +75,7 @@ std::string csv_table(const std::string* label_column, const std::vector<std::st
     if (labels) out += labels->at(r);
     const auto& row = rows[r];
     for (std::size_t i = 0; i < row.size(); ++i) {
-      std::snprintf(buf, sizeof buf, "%.17g", row[i]);
+      std::snprintf(buf, sizeof buf, "%.*g", significant_digits, row[i]);
       if (i || labels) out += ",";
       out += buf;
     }
@@ -84,15 +86,15 @@ std::string csv_table(const std::string* label_column, const std::vector<std::st
 }  // namespace
 
 std::string format_csv(const std::vector<std::string>& header,
-                       const std::vector<std::vector<double>>& rows) {
-  return csv_table(nullptr, nullptr, header, rows);
+                       const std::vector<std::vector<double>>& rows, int significant_digits) {
+  return csv_table(nullptr, nullptr, header, rows, significant_digits);
 }
 
 std::string format_csv(const std::string& label_column, const std::vector<std::string>& labels,
                        const std::vector<std::string>& header,
-                       const std::vector<std::vector<double>>& rows) {
+                       const std::vector<std::vector<double>>& rows, int significant_digits) {
   if (labels.size() != rows.size()) throw std::logic_error("format_csv: a label per row");
-  return csv_table(&label_column, &labels, header, rows);
+  return csv_table(&label_column, &labels, header, rows, significant_digits);
 }
 
 }  // namespace statlin

@@ -16,14 +16,16 @@ struct CsvTable {
 // that does not exist, e.g. the tf of a rejected continuation step).
 CsvTable read_csv(const std::string& path, bool allow_nan = false);
 
-// Rows formatted with 17 significant digits (round-trip exact).
+// The one CSV writer: a header row, then rows of numbers, each as printf's
+// "%.<significant_digits>g" ("nan", "inf" for non-finite values). 17 digits
+// round-trip exactly; a file whose contract has fewer keeps its own count.
 std::string format_csv(const std::vector<std::string>& header,
-                       const std::vector<std::vector<double>>& rows);
+                       const std::vector<std::vector<double>>& rows, int significant_digits = 17);
 
 // The same with a first column of text: `label_column` in the header, then
 // labels[r] before the numbers of row r.
 std::string format_csv(const std::string& label_column, const std::vector<std::string>& labels,
                        const std::vector<std::string>& header,
-                       const std::vector<std::vector<double>>& rows);
+                       const std::vector<std::vector<double>>& rows, int significant_digits = 17);
 
 }  // namespace statlin

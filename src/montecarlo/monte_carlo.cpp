@@ -1,15 +1,14 @@
 #include "montecarlo/monte_carlo.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <memory>
-#include <mutex>
-#include <thread>
+#include <string>
 
 #include "core/errors.hpp"
+#include "core/parallel_for.hpp"
 #include "montecarlo/random.hpp"
 
 namespace statlin {
@@ -130,6 +129,14 @@ struct SampleScratch {
         norms(p.outputs) {}
 };
 
+// What a thread reuses from one block to the next: the scratch of
+// simulate_sample, the sample's state and the standard normals of its x0.
+struct ThreadScratch {
+  SampleScratch sample;
+  Eigen::VectorXd x, xi0;
+  explicit ThreadScratch(const SamplePlan& p) : sample(p), x(p.nx), xi0(p.nx) {}
+};
+
 // Euler–Maruyama from x (the initial state, overwritten by the state at tf)
 // with the sample's stream, and Welford updates of `acc` (whose count already
 // includes this sample) at every snapshot, where it also stores the realised
@@ -233,44 +240,37 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
   const long paths = options.paths;
   std::vector<Eigen::MatrixXd> path_states(paths, Eigen::MatrixXd(nx, M));
   Eigen::MatrixXd path_control_norm(paths, M);
-  std::atomic<long> next_block{0};
-  std::mutex error_mutex;
-  std::string error;
 
   const SamplePlan plan{nx,     nu, ocp.nw(),      ocp.nw_max(),   M,
                         stride, dt, std::sqrt(dt), u_steps.data(), u_snapshots.data()};
-  auto worker = [&] {
-    SampleScratch scratch(plan);
-    Eigen::VectorXd x(nx), xi0(nx);
-    for (long blk; (blk = next_block.fetch_add(1)) < blocks;) {
-      block_results[blk] = std::make_unique<BlockResult>(nx, M);
-      MomentAccumulator& acc = block_results[blk]->moments;
-      const long first = blk * block_size, last = std::min(N, first + block_size);
-      for (long i = first; i < last; ++i) {
-        SampleStream rng(options.seed, static_cast<std::uint64_t>(i));
-        for (int j = 0; j < nx; ++j) xi0(j) = rng.normal();
-        x = m0 + L * xi0;
-        ++acc.count;
-        simulate_sample(ocp, plan, rng, x.data(), acc, scratch,
-                        i < paths ? path_states[i].data() : nullptr);
-        block_results[blk]->norms.add(scratch.norms.data());
-        if (i < paths)
-          path_control_norm.row(i) = Eigen::Map<const Eigen::RowVectorXd>(scratch.norms.data(), M);
-        if (!x.allFinite()) {
-          std::lock_guard<std::mutex> lock(error_mutex);
-          if (error.empty())
-            error = "Monte Carlo: sample " + std::to_string(i) + " is not finite at tf";
-        }
-        finals.col(i) = x;
-      }
+  const int threads = static_cast<int>(std::min<long>(options.threads, blocks));
+  // Allocated by the thread that uses it, on its first block.
+  std::vector<std::unique_ptr<ThreadScratch>> scratch(threads);
+  // One item per block: its samples in order, into its own accumulators. A
+  // sample that leaves the finite numbers ends its block, and parallel_for
+  // rethrows the error of the lowest such block: the first such sample, as
+  // with one thread.
+  parallel_for(static_cast<int>(blocks), threads, [&](int blk, int t) {
+    if (!scratch[t]) scratch[t] = std::make_unique<ThreadScratch>(plan);
+    ThreadScratch& s = *scratch[t];
+    block_results[blk] = std::make_unique<BlockResult>(nx, M);
+    MomentAccumulator& acc = block_results[blk]->moments;
+    const long first = blk * block_size, last = std::min(N, first + block_size);
+    for (long i = first; i < last; ++i) {
+      SampleStream rng(options.seed, static_cast<std::uint64_t>(i));
+      for (int j = 0; j < nx; ++j) s.xi0(j) = rng.normal();
+      s.x = m0 + L * s.xi0;
+      ++acc.count;
+      simulate_sample(ocp, plan, rng, s.x.data(), acc, s.sample,
+                      i < paths ? path_states[i].data() : nullptr);
+      block_results[blk]->norms.add(s.sample.norms.data());
+      if (i < paths)
+        path_control_norm.row(i) = Eigen::Map<const Eigen::RowVectorXd>(s.sample.norms.data(), M);
+      if (!s.x.allFinite())
+        throw SolverError("Monte Carlo: sample " + std::to_string(i) + " is not finite at tf");
+      finals.col(i) = s.x;
     }
-  };
-  const int T = static_cast<int>(std::min<long>(options.threads, blocks));
-  std::vector<std::thread> pool;
-  for (int t = 1; t < T; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& th : pool) th.join();
-  if (!error.empty()) throw SolverError(error);
+  });
 
   MomentAccumulator total(nx, M);
   NormBand band(M);

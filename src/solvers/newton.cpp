@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
+#include <cmath>
 #include <cstring>
 #include <exception>
 #include <limits>
@@ -147,20 +147,12 @@ int kinsol_jacobian(N_Vector u, N_Vector fu, SUNMatrix Jac, void* user, N_Vector
   });
 }
 
-void kinsol_error_handler(int, const char* module, const char* function, char* msg, void* user) {
-  auto& s = *static_cast<SolveState*>(user);
-  s.kinsol_message = std::string(module) + "/" + function + ": " + msg;
-}
-
 void check(int flag, const char* call) {
   if (flag < 0) throw SolverError(std::string("KINSOL set-up failed in ") + call);
 }
 
 std::string kinsol_flag_name(int flag) {
-  char* name = KINGetReturnFlagName(flag);  // malloc'ed by SUNDIALS: ours to free
-  std::string out = name != nullptr ? name : "KIN_" + std::to_string(flag);
-  std::free(name);
-  return out;
+  return sundials::take_flag_name(KINGetReturnFlagName(flag), "KIN_" + std::to_string(flag));
 }
 
 // One KINSOL run from x (updated to KINSOL's last iterate). Returns KINSOL's flag.
@@ -180,7 +172,7 @@ int run_kinsol(SolveState& s, const NewtonOptions& options, double max_step, Eig
   void* mem = kinsol.get();
   check(KINInit(mem, kinsol_residual, u.get()), "KINInit");
   check(KINSetUserData(mem, &s), "KINSetUserData");
-  check(KINSetErrHandlerFn(mem, kinsol_error_handler, &s), "KINSetErrHandlerFn");
+  check(KINSetErrHandlerFn(mem, sundials::record_message, &s.kinsol_message), "KINSetErrHandlerFn");
   check(KINSetLinearSolver(mem, LS.get(), A.get()), "KINSetLinearSolver");
   check(KINSetJacFn(mem, kinsol_jacobian), "KINSetJacFn");
   check(KINSetMaxSetupCalls(mem, 1), "KINSetMaxSetupCalls");  // exact Newton
