@@ -1,9 +1,10 @@
 #!/usr/bin/python3
 """Every table and figure of the paper (and the studies beyond it) from scratch.
 
-    /usr/bin/python3 paper/make_paper.py [--out paper/out] [--reduced] [--jobs 2] [--readme]
+    /usr/bin/python3 paper/make_paper.py [--out paper/out] [--reduced] [--jobs 2]
+                                         [--results paper/results]
 
-Runs build/bin/statlin only; writes into OUT:
+Runs build/bin/statlin (or $STATLIN_BIN) only; writes into OUT:
   table.md, table.csv      per problem and method: tf, final mass, cost split, final std
                            from the SL and from Monte Carlo (1000 samples as the paper, and
                            1e5 for the table) with 95% half-widths, iterations; the paper's
@@ -17,9 +18,14 @@ Runs build/bin/statlin only; writes into OUT:
   alternatives.md          the measured effect of each interpretation choice
   report.md                all of it tied together, with the wall time of this run
 --reduced: coarse grids, short Monte Carlo and paths (the test suite's version,
-compared against data/paper_reduced_reference.csv). --readme: write the Results section
-of README.md (between <!-- paper-results:begin --> and <!-- paper-results:end -->) and
-copy its two figures to paper/results/.
+compared against data/paper_reduced_reference.csv). --results DIR: copy report.md,
+table.md and figs. 2, 5 and the indicator's into DIR (`make paper`: paper/results/, the
+committed copy).
+
+The paper's printed numbers come from data/paper_values.json; the prose of report.md,
+table.md, alternatives.md and accessibility.md from paper/templates/ (the documents of
+those names, and parts.md for their repeated and optional pieces). A missing or
+malformed value or template is an error (exit 2).
 """
 import argparse
 import concurrent.futures as futures
@@ -30,23 +36,23 @@ import os
 import platform
 import shutil
 import subprocess
-import sys
 import time
 
-from study_io import load, run_statlin
+from study_io import (Parts, fail, fill, load, number, numbers, paper_values, read_template,
+                      run_statlin)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.environ.get("STATLIN_BIN", os.path.join(ROOT, "build", "bin", "statlin"))
 PY = "/usr/bin/python3"
 HERE = os.path.dirname(os.path.abspath(__file__))
 
-PROBLEMS = [  # (key, built-in problem, paper label, paper tf, paper final std (y, z, vy, vz))
-    ("open_loop", "powered_descent_open_loop", "Problem 5 (open loop)", 26.4, (29.7, 58.6, 1.3, 5.2)),
-    ("chance", "powered_descent_chance", "Problem 8 (chance, p = 0.99)", 34.4, (5.2, 5.8, 0.5, 0.5)),
-    ("saturated", "powered_descent_saturated", "Problem 7 (saturated, eps = 0.02)", 34.7,
-     (4.7, 4.7, 0.4, 0.7)),
-    ("open_loop_uz_free", "powered_descent_open_loop", "Problem 5, u_z free", 26.4,
-     (29.7, 58.6, 1.3, 5.2)),
+PAPER = paper_values()
+PART = Parts("parts.md")
+PROBLEMS = [  # (key, built-in problem): the table's rows, compared with the paper's values
+    ("open_loop", "powered_descent_open_loop"),       # of the built-in problem
+    ("chance", "powered_descent_chance"),
+    ("saturated", "powered_descent_saturated"),
+    ("open_loop_uz_free", "powered_descent_open_loop"),
 ]
 # Overrides of a key's built-in config. Problem 5's default reading forbids
 # downward thrust (u_z >= 0); where the costate asks for it the maximising
@@ -57,6 +63,29 @@ OVERRIDES = {"open_loop_uz_free": ["thrust_up_only=false"]}
 FIGURE = {"open_loop": "fig2_open_loop.png", "chance": "fig3_chance.png",
           "saturated": "fig4_saturated.png"}
 STATES = ("y", "z", "vy", "vz")
+
+
+def paper_number(*keys):
+    return number(PAPER, *keys)
+
+
+def paper_result(problem):
+    """(tf, final std per STATES) the paper prints for a built-in problem."""
+    return (paper_number("results", problem, "tf"),
+            tuple(paper_number("results", problem, "final_std", x) for x in STATES))
+
+
+def label(key):
+    """The table's name of a PROBLEMS key (parts.md: label_KEY)."""
+    values = {"chance": {"p": "%g" % paper_number("parameters", "chance_p")},
+              "saturated": {"eps": "%g" % paper_number("parameters", "saturation_eps")}}
+    return PART("label_" + key, **values.get(key, {}))
+
+
+def write_text(out, name, text):
+    with open(os.path.join(out, name), "w") as f:
+        f.write(text)
+    return text
 
 
 def settings(reduced):
@@ -401,50 +430,52 @@ def rank_correlation(a, b):
 # ---- accessibility and the interpretation alternatives ---------------------------------------
 
 def accessibility_table(out, reduced, log):
-    cases = [("powered_descent_open_loop", "open loop (the Lemma: <= 9)"),
-             ("powered_descent_saturated", "partial feedback (paper: 20)"),
-             ("linear_oscillator", "linear oscillator (never accessible)"),
-             ("double_integrator", "double integrator (linear)")]
-    lines = ["| system | target n + n(n+1)/2 | min rank | max rank | points |", "|---|---|---|---|---|"]
-    data = []
-    for problem, label in cases:
+    ranks = {"powered_descent_open_loop": "open_loop_at_most",
+             "powered_descent_saturated": "partial_feedback"}
+    lines, data = [], []
+    for problem in ("powered_descent_open_loop", "powered_descent_saturated", "linear_oscillator",
+                    "double_integrator"):
+        system = PART("access_" + problem, **({"rank": "%d" % paper_number(
+            "accessibility_rank", ranks[problem])} if problem in ranks else {}))
         r = subprocess.run([BIN, "accessibility", problem, "--points", "3" if reduced else "8"],
                            capture_output=True, text=True)
         with open(log, "a") as f:
             f.write("$ statlin accessibility %s\n%s\n" % (problem, r.stderr))
         if r.returncode != 0:
-            lines.append("| %s | - | failed | - | - |" % label)
+            lines.append(PART("access_failed", system=system))
             continue
         j = json.loads(r.stdout)
         data.append({"problem": problem, "target": j["target"], "min_rank": j["min_rank"],
                      "max_rank": j["max_rank"]})
-        lines.append("| %s | %d | %d | %d | %d |" % (label, j["target"], j["min_rank"],
-                                                     j["max_rank"], len(j["points"])))
-    text = "\n".join(lines) + "\n"
-    with open(os.path.join(out, "accessibility.md"), "w") as f:
-        f.write(text)
-    return text, data
+        lines.append(PART("access_row", system=system, target="%d" % j["target"],
+                          min_rank="%d" % j["min_rank"], max_rank="%d" % j["max_rank"],
+                          points="%d" % len(j["points"])))
+    text = fill(read_template("accessibility.md"), {"rows": "\n".join(lines)}, "accessibility.md")
+    return write_text(out, "accessibility.md", text), data
 
 
-ALTERNATIVES = [  # (problem, label, overrides): each against the shipped default
-    ("powered_descent_open_loop", "default reading (P0 mass 160000 kg^2, u_z >= 0)", []),
-    ("powered_descent_open_loop", "mass variance as printed (1600 kg^2)",
-     ["P0=[100.0,100.0,1.0,1.0,1600.0]"]),
-    ("powered_descent_open_loop", "thrust allowed downwards (thrust_up_only = false)",
-     ["thrust_up_only=false"]),
-    ("powered_descent_open_loop", "one Brownian motion per state (dispersion = diagonal)",
-     ["dispersion=diagonal"]),
-    ("powered_descent_chance", "default reading (Q_scale 1e-3, gain_penalty 1e8)", []),
-    ("powered_descent_chance", "weights as printed (Q_scale 1, gain_penalty 1)",
-     ["Q_scale=1", "gain_penalty=1"]),
-    ("powered_descent_chance", "feedback on the absolute state (feedback_form = absolute)",
-     ["feedback_form=absolute"]),
-    ("powered_descent_chance", "one joint chance constraint: both bounds together with "
-     "probability >= 0.99 (Bonferroni: each bound at 0.995)", ["p=0.995"]),
-    ("powered_descent_chance", "a control per node (scheme = trapezoidal)", ["scheme=trapezoidal"]),
-    ("powered_descent_saturated", "default reading (control held on each interval)", []),
-    ("powered_descent_saturated", "a control per node (scheme = trapezoidal)",
-     ["scheme=trapezoidal"]),
+# The printed readings: P0, the weights of Problems 7 and 8, and the joint chance
+# constraint at p bounded by Bonferroni (each bound at (1 + p) / 2).
+P0_PRINTED = numbers(PAPER, 5, "parameters", "P0_diagonal")
+WEIGHTS_PRINTED = {k: "%g" % paper_number("parameters", k) for k in ("Q_scale", "gain_penalty")}
+P_PRINTED = paper_number("parameters", "chance_p")
+P_EACH = "%g" % ((1 + P_PRINTED) / 2)
+ALTERNATIVES = [  # (problem, its reading: a part of parts.md and its values, overrides),
+    # each against the shipped default
+    ("powered_descent_open_loop", ("alt_open_loop_default", {}), []),
+    ("powered_descent_open_loop", ("alt_mass_as_printed", {"mass_variance": "%g" % P0_PRINTED[4]}),
+     ["P0=[%s]" % ",".join(repr(x) for x in P0_PRINTED)]),
+    ("powered_descent_open_loop", ("alt_thrust_down", {}), ["thrust_up_only=false"]),
+    ("powered_descent_open_loop", ("alt_diagonal", {}), ["dispersion=diagonal"]),
+    ("powered_descent_chance", ("alt_chance_default", {}), []),
+    ("powered_descent_chance", ("alt_weights_as_printed", WEIGHTS_PRINTED),
+     ["%s=%s" % kv for kv in WEIGHTS_PRINTED.items()]),
+    ("powered_descent_chance", ("alt_absolute", {}), ["feedback_form=absolute"]),
+    ("powered_descent_chance", ("alt_joint", {"p": "%g" % P_PRINTED, "p_each": P_EACH}),
+     ["p=" + P_EACH]),
+    ("powered_descent_chance", ("alt_chance_per_node", {}), ["scheme=trapezoidal"]),
+    ("powered_descent_saturated", ("alt_saturated_default", {}), []),
+    ("powered_descent_saturated", ("alt_saturated_per_node", {}), ["scheme=trapezoidal"]),
 ]
 
 
@@ -461,10 +492,8 @@ def alternative_solve(k, out, s):
 
 def alternatives_table(out):
     d = os.path.join(out, "runs", "alternatives")
-    rows = ["| problem | reading | converged | tf (s) | final std y, z, vy, vz (SL) | cost | "
-            "re-integration: final mean gap in y, z (m) |",
-            "|---|---|---|---|---|---|---|"]
-    for k, (problem, label, overrides) in enumerate(ALTERNATIVES):
+    rows = []
+    for k, (problem, (reading, values), overrides) in enumerate(ALTERNATIVES):
         p = os.path.join(d, "alt%d" % k, "solution.json")
         sol = load(p) if os.path.exists(p) else None
         ok = bool(sol and sol["converged"])
@@ -472,14 +501,12 @@ def alternatives_table(out):
         # The NLP's final mean against CVODES integrating the same control.
         gap = (", ".join(fmt(abs(x), 2) for x in sol["reintegration"]["final_mean_gap"][:2])
                if ok else "-")
-        rows.append("| %s | %s | %s | %s | %s | %s | %s |" % (
-            problem.replace("powered_descent_", ""), label, "yes" if ok else "no",
-            fmt(sol["tf"]) if ok else "-", std if ok else "-",
-            fmt(sol["cost"]["total"]) if ok else "-", gap))
-    text = "\n".join(rows) + "\n"
-    with open(os.path.join(out, "alternatives.md"), "w") as f:
-        f.write(text)
-    return text
+        rows.append(PART("alt_row", problem=problem.replace("powered_descent_", ""),
+                         reading=PART(reading, **values), converged=PART("yes" if ok else "no"),
+                         tf=fmt(sol["tf"]) if ok else "-", std=std if ok else "-",
+                         cost=fmt(sol["cost"]["total"]) if ok else "-", gap=gap))
+    text = fill(read_template("alternatives.md"), {"rows": "\n".join(rows)}, "alternatives.md")
+    return write_text(out, "alternatives.md", text)
 
 
 # ---- the table and the report --------------------------------------------------------
@@ -494,9 +521,8 @@ COLUMNS = (["problem", "method", "converged", "tf", "final_mass", "cost_total", 
 
 
 def write_table(out, rows):
-    paper = {k: (tf, std) for k, _, _, tf, std in PROBLEMS}
     for r in rows:
-        tf, std = paper[r["problem"]]
+        tf, std = paper_result(dict(PROBLEMS)[r["problem"]])
         r["paper_tf"] = tf
         r["diff_tf"] = r["tf"] - tf if "tf" in r else None
         for i, x in enumerate(STATES):
@@ -511,11 +537,7 @@ def write_table(out, rows):
             w.writerow(["%.10g" % r[c] if isinstance(r.get(c), float) else
                         ("" if r.get(c) is None else r.get(c)) for c in COLUMNS])
     os.replace(os.path.join(out, "table.csv.tmp"), os.path.join(out, "table.csv"))
-    label = {k: l for k, _, l, _, _ in PROBLEMS}
-    md = ["| problem | method | conv. | tf (s) [paper] | final mass (kg) | cost: total (fuel, "
-          "terminal cov, running cov, gains) | final std y, z, vy, vz: SL | re-integrated SL | "
-          "MC 1000 (95% half-width) | MC 1e5 | paper | iterations |",
-          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    md = []
     for r in rows:
         def stds(prefix, ci=None):
             if prefix + "y" not in r:
@@ -527,257 +549,180 @@ def write_table(out, rows):
         cost = ("%s (%s, %s, %s, %s)" % tuple(fmt(r.get("cost_" + k), 4) for k in (
             "total", "fuel", "terminal_cov", "running_cov", "regularization"))
                 if "cost_total" in r else "-")
-        md.append("| %s | %s | %s | %s [%s] | %s | %s | %s | %s | %s | %s | %s | %s |" % (
-            label[r["problem"]], r["method"], "yes" if r["converged"] else "no",
-            fmt(r.get("tf"), 4), r["paper_tf"], fmt(r.get("final_mass"), 6), cost,
-            stds("sl_std_"), stds("reint_std_"), stds("mc1k_std_", "mc1k_ci_"),
-            stds("mc100k_std_", "mc100k_ci_"),
-            ", ".join(str(r["paper_std_" + x]) for x in STATES), r.get("iterations", "-")))
-    text = "\n".join(md) + "\n"
-    with open(os.path.join(out, "table.md"), "w") as f:
-        f.write(text)
-    return text
+        md.append(PART(
+            "table_row", problem=label(r["problem"]), method=r["method"],
+            converged=PART("yes" if r["converged"] else "no"), tf=fmt(r.get("tf"), 4),
+            paper_tf=str(r["paper_tf"]), final_mass=fmt(r.get("final_mass"), 6), cost=cost,
+            sl_std=stds("sl_std_"), reint_std=stds("reint_std_"),
+            mc1k_std=stds("mc1k_std_", "mc1k_ci_"), mc100k_std=stds("mc100k_std_", "mc100k_ci_"),
+            paper_std=", ".join(str(r["paper_std_" + x]) for x in STATES),
+            iterations=str(r.get("iterations", "-"))))
+    text = fill(read_template("table.md"), {"rows": "\n".join(md)}, "table.md")
+    return write_text(out, "table.md", text)
+
+
+def section(name, rows, **values):
+    """A part of parts.md ending with a table of `rows`, followed by a blank line; "" without
+    rows (the section is left out)."""
+    return PART(name, rows="\n".join(rows), **values) + "\n\n" if rows else ""
 
 
 def local_minima_section(out, s):
     rows = []
-    for key, _, label, _, _ in PROBLEMS:
+    for key, _ in PROBLEMS:
         path = os.path.join(out, "runs", key, "escape.json")
         if os.path.exists(path):
             e = load(path)
             start_cost = e["default_cost"]
             for i, r in enumerate(e.get("rounds", [e])):
-                rows.append("| %s | %d | %s | %s | %s | %s (%s m) | %s | %s | %s |" % (
-                    label, i + 1, fmt(start_cost, 7), fmt(r.get("relaxed_cost"), 7),
-                    r.get("mixed_intervals", "-"), fmt(r.get("chattering_cost"), 7),
-                    fmt(r.get("chattering_miss"), 2), fmt(r.get("coarse_cost"), 7),
-                    fmt(r.get("escape_cost"), 7), e["kept"] if i == 0 else ""))
+                rows.append(PART(
+                    "local_minima_row", problem=label(key), round="%d" % (i + 1),
+                    start_cost=fmt(start_cost, 7), relaxed=fmt(r.get("relaxed_cost"), 7),
+                    mixed=str(r.get("mixed_intervals", "-")),
+                    chattering=fmt(r.get("chattering_cost"), 7),
+                    miss=fmt(r.get("chattering_miss"), 2), coarse=fmt(r.get("coarse_cost"), 7),
+                    escape=fmt(r.get("escape_cost"), 7), kept=e["kept"] if i == 0 else ""))
                 if r.get("escape_cost") is not None:
                     start_cost = min(start_cost, r["escape_cost"])
-    if not rows:
-        return []
-    n0, n = s["coarse_nodes"], s["nodes"]
-    return ["## Local minima and the relaxed problem", "",
-            "The feedback NLPs have local minima. From the default start (%d nodes, then %d) "
-            "the relaxed problem on %d nodes (controls (u_a, u_b, alpha), the dynamics of "
-            "chattering between them; gains bounded by 0.05) is solved from the %d-node "
-            "solution; its law, as a classical control chattering with 8 blocks per interval, "
-            "is integrated by CVODES on the original problem (the check); the classical "
-            "%d-node solve from its dominant control and the refinement to %d nodes follow. "
-            "Rounds repeat from the best %d-node solution so far until one gains less than "
-            "1e-4 of the cost (at most %d); the lowest %d-node optimum is the table's `direct` "
-            "solution (`kept`: the run it comes from)." % (
-                n0, n, n0, n, n0, n, n, ESCAPE_ROUNDS, n),
-            "", "| problem | round | start cost (%d) | relaxed (%d) | intervals mixing two "
-            "controls | chattering check (target miss) | classical from it (%d) | escape (%d) | "
-            "kept |" % (n, n0, n0, n),
-            "|---|---|---|---|---|---|---|---|---|"] + rows + [""]
+    return section("local_minima", rows, coarse="%d" % s["coarse_nodes"], nodes="%d" % s["nodes"],
+                   rounds="%d" % ESCAPE_ROUNDS)
 
 
 def needle_section(out):
     rows = []
-    for key, _, label, _, _ in PROBLEMS:
+    for key, _ in PROBLEMS:
         path = os.path.join(out, "runs", key, "needle.json")
         if not os.path.exists(path):
             continue
         e = load(path)
         for i, r in enumerate(e["rounds"]):
-            rows.append("| %s | %d | %s | %d | %s | %s | %s | %s |" % (
-                label, i + 1, r["from"], r["replaced"], fmt(r["largest_gain"], 3),
-                fmt(r.get("cost"), 7), fmt(r.get("tf"), 6), e["kept"] if i == 0 else ""))
-    if not rows:
-        return []
-    return ["## The maximum condition: a needle step between direct solves", "",
-            "A direct minimum is stationary node by node, but where another maximum of H is "
-            "higher a needle variation lowers the cost. `statlin pmp SOLUTION --improve FILE` "
-            "replaces the control of each node where the problem's maximisation of H (with "
-            "its restarts) gains more than 1 by the maximiser; the direct solve on the same "
-            "grid starts from FILE. Rounds while the cost falls (at most %d), from the "
-            "solution the relaxation rounds above kept; the lowest is the table's `direct` "
-            "solution, and the indirect method starts from it." % NEEDLE_ROUNDS, "",
-            "| problem | round | from | nodes replaced | largest gain | cost after | tf after "
-            "(s) | kept |", "|---|---|---|---|---|---|---|---|"] + rows + [""]
+            rows.append(PART(
+                "needle_row", problem=label(key), round="%d" % (i + 1), **{"from": r["from"]},
+                replaced="%d" % r["replaced"], largest_gain=fmt(r["largest_gain"], 3),
+                cost=fmt(r.get("cost"), 7), tf=fmt(r.get("tf"), 6),
+                kept=e["kept"] if i == 0 else ""))
+    return section("needle", rows, rounds="%d" % NEEDLE_ROUNDS)
 
 
 def pontryagin_section(out):
     """Pontryagin's conditions on each direct solution (`statlin pmp`)."""
-    lines = ["## Pontryagin's conditions on the direct solutions", "",
-             "`statlin pmp` on each direct solution with its multiplier estimates: H = "
-             "lambda.F - l (0 on an extremal with free tf; its spread is relative to the size "
-             "sum |lambda_i F_i| of the terms it balances), the nodes where H_uu is not negative "
-             "definite on the free controls (Legendre-Clebsch; not evaluated with path "
-             "constraints, whose multipliers the file does not carry), the nodes where the "
-             "problem's maximisation from the node's control fails and what it gains elsewhere, "
-             "and the nodes where one of 1000 sampled admissible controls beats that "
-             "maximisation (the node's control on a local, not the global, maximum of H).", "",
-             "| problem | nodes | H min | H max | spread | Legendre-Clebsch fails | ascent fails | "
-             "largest ascent gain (t) | nodes beaten by a sample | largest sampled gap (t) |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    found = False
-    for key, _, label, _, _ in PROBLEMS:
+    rows = []
+    for key, _ in PROBLEMS:
         d = os.path.join(out, "runs", key, "direct-pmp")
         if not os.path.exists(os.path.join(d, "pmp.json")):
             continue
-        found = True
         j = load(os.path.join(d, "pmp.json"))
-        lines.append("| %s | %d | %s | %s | %s | %d | %d | %s (%s s) | %d | %s (%s s) |" % (
-            label, j["nodes"], fmt(j["H_min"]), fmt(j["H_max"]), fmt(j["H_spread"], 3),
-            j["lc_violations"], j["ascent_failures"], fmt(j["worst_ascent_gain"], 3),
-            fmt(j["worst_ascent_gain_t"], 3),
-            j["nodes_beaten_by_sample"], fmt(j["worst_sampled_gap"], 3),
-            fmt(j["worst_sampled_gap_t"], 3)))
-    return lines + [""] if found else []
+        rows.append(PART(
+            "pontryagin_row", problem=label(key), nodes="%d" % j["nodes"], H_min=fmt(j["H_min"]),
+            H_max=fmt(j["H_max"]), spread=fmt(j["H_spread"], 3),
+            lc_fails="%d" % j["lc_violations"], ascent_fails="%d" % j["ascent_failures"],
+            ascent_gain=fmt(j["worst_ascent_gain"], 3), ascent_t=fmt(j["worst_ascent_gain_t"], 3),
+            beaten="%d" % j["nodes_beaten_by_sample"], sampled_gap=fmt(j["worst_sampled_gap"], 3),
+            sampled_t=fmt(j["worst_sampled_gap_t"], 3)))
+    return section("pontryagin", rows)
 
 
-def write_report(out, s, reduced, table, paths, access, alternatives, wall, times):
-    def correlations(name):
+def path_lines(name, p):
+    """The report's lines on one continuation path (paths.json entry p)."""
+    steps = p.get("steps", [])
+    head = dict(param=p["param"], problem=p["problem"], status=str(p.get("status")),
+                accepted="%d" % p["accepted"], rejected="%d" % p["rejected"])
+    if p.get("status") == "completed":
+        lines = [PART("path", **head)]
+    else:
+        lines = [PART("path_stopped", reason=str(p.get("reason")), **head)]
+    if steps:
+        a, b = steps[0], steps[-1]
+        lines.append(PART("path_ends", param=p["param"], to=fmt(b["value"]), tf_from=fmt(a["tf"]),
+                          std_from=fmt(a["final_std"]["y"], 3), tf_to=fmt(b["tf"]),
+                          std_to=fmt(b["final_std"]["y"], 3), **{"from": fmt(a["value"])}))
+        if "saturated_fraction" in b:
+            lines.append(PART("path_saturation", end=fmt(b["saturated_fraction"], 3),
+                              start=fmt(a["saturated_fraction"], 3),
+                              margin_up=fmt(b["min_margin_up"], 3),
+                              margin_down=fmt(b["min_margin_down"], 3)))
+        if "near_bound_fraction" in b:
+            lines.append(PART("path_near_bound", end=fmt(b["near_bound_fraction"], 3),
+                              structure=str(b.get("structure")),
+                              switching_times=str(b.get("switching_times"))))
+    lines.append(PART("path_figure", name=name))
+    return lines
+
+
+def indicator_lines(s, paths):
+    """The error indicator against the Monte Carlo error along the paths that measure it."""
+    lines = []
+    for name, values in (("sigma_saturated", {"sigma_to": fmt(s["sigma_to"])}),
+                         ("P0_open_loop", {})):
         steps = [x for x in paths.get(name, {}).get("steps", []) if "mc_max_rel_err_mean" in x]
-        ind = [x["error_indicator"] for x in steps]
-        return (steps, rank_correlation(ind, [x["mc_max_rel_err_mean"] for x in steps]),
-                rank_correlation(ind, [x["mc_max_rel_err_cov"] for x in steps]))
-    indicator_text = []
-    for name, label in (("sigma_saturated", "noise continuation of Problem 7 (sigma_scale 0 to %s)"
-                         % fmt(s["sigma_to"])),
-                        ("P0_open_loop", "initial-covariance continuation of Problem 5 "
-                         "(P0_scale 1 to 25, mass std 400 to 2000 kg)")):
-        steps, rc_m, rc_c = correlations(name)
         if not steps:
             continue
+        ind = [x["error_indicator"] for x in steps]
+        rc = {q: rank_correlation(ind, [x["mc_max_rel_err_" + q] for x in steps])
+              for q in ("mean", "cov")}
         a, b = steps[0], steps[-1]
-        indicator_text.append(
-            "- Along the %s, %d steps with Monte Carlo: the indicator goes from %s to %s (x%s), "
-            "the MC max relative error of the mean from %s to %s, of the covariance from %s to "
-            "%s; Spearman rank correlation of the indicator with the mean error %s, with the "
-            "covariance error %s." % (label, len(steps), fmt(a["error_indicator"], 3),
-                                     fmt(b["error_indicator"], 3),
-                                     fmt(b["error_indicator"] / a["error_indicator"], 3),
-                                     fmt(a["mc_max_rel_err_mean"], 3),
-                                     fmt(b["mc_max_rel_err_mean"], 3),
-                                     fmt(a["mc_max_rel_err_cov"], 3),
-                                     fmt(b["mc_max_rel_err_cov"], 3), fmt(rc_m, 3), fmt(rc_c, 3)))
+        lines.append(PART(
+            "indicator", path=PART("indicator_" + name, **values), steps="%d" % len(steps),
+            ind_from=fmt(a["error_indicator"], 3), ind_to=fmt(b["error_indicator"], 3),
+            ind_ratio=fmt(b["error_indicator"] / a["error_indicator"], 3),
+            mean_from=fmt(a["mc_max_rel_err_mean"], 3), mean_to=fmt(b["mc_max_rel_err_mean"], 3),
+            cov_from=fmt(a["mc_max_rel_err_cov"], 3), cov_to=fmt(b["mc_max_rel_err_cov"], 3),
+            rc_mean=fmt(rc["mean"], 3), rc_cov=fmt(rc["cov"], 3)))
         # The verdict, by a stated rule: the indicator "tracks" an error when both
         # move by more than 2x along the path and their rank correlation is >= 0.8.
         spread = lambda v: max(v) / max(min(v), 1e-300)
-        ind = [x["error_indicator"] for x in steps]
         verdicts = []
-        for what, key, rc in (("mean", "mc_max_rel_err_mean", rc_m),
-                              ("covariance", "mc_max_rel_err_cov", rc_c)):
-            err = [x[key] for x in steps]
+        for quantity, q in (("mean", "mean"), ("covariance", "cov")):
+            err = [x["mc_max_rel_err_" + q] for x in steps]
+            what = PART("quantity_" + quantity)
             if spread(ind) < 1.1 and spread(err) < 1.1:
-                verdicts.append("no test for the %s: neither moves by 10%%" % what)
-            elif spread(ind) > 2 and spread(err) > 2 and rc >= 0.8:
-                verdicts.append("it tracks the %s error (x%s against x%s)" % (
-                    what, fmt(spread(ind), 3), fmt(spread(err), 3)))
+                verdicts.append(PART("verdict_still", quantity=what))
+            elif spread(ind) > 2 and spread(err) > 2 and rc[q] >= 0.8:
+                verdicts.append(PART("verdict_tracks", quantity=what,
+                                     ind_spread=fmt(spread(ind), 3), err_spread=fmt(spread(err), 3)))
             else:
-                verdicts.append("it does not track the %s error (x%s against x%s, rank "
-                                "correlation %s)" % (what, fmt(spread(ind), 3),
-                                                     fmt(spread(err), 3), fmt(rc, 3)))
-        indicator_text.append("  Verdict (both moving > 2x with rank correlation >= 0.8): " +
-                              "; ".join(verdicts) + ".")
-    lines = ["# statlin: the paper reproduced%s" % (" (reduced settings)" if reduced else ""), "",
-             "Generated by `make paper` (`/usr/bin/python3 paper/make_paper.py%s`); nothing here "
-             "is typed by hand. Machine: %s, %d cores, %s. Wall time of this run: **%.0f s**."
-             % (" --reduced" if reduced else "", platform.machine(), os.cpu_count() or 1,
-                platform.platform(), wall), "",
-             "Settings: direct collocation on %d nodes as the paper (trapezoidal; for the "
-             "feedback problems with the control held on each interval, initialised from a "
-             "solve on %s nodes); multiple "
-             "shooting on %d intervals from the direct solution; indirect shooting from the "
-             "direct multipliers; Monte Carlo %d samples (seed 1, Euler-Maruyama, 10000 steps, "
-             "exact saturation)%s." % (s["nodes"], s["coarse_nodes"] or "-", s["ms_intervals"], s["mc"],
-                                        ", and %d for the table" % s["mc_big"] if s["mc_big"]
-                                        else ""), "",
-             "## Table (paper Figs. 2-4 and text)", "", table, "",
-             "![Fig. 2](fig2_open_loop.png)", "![Fig. 3](fig3_chance.png)",
-             "![Fig. 4](fig4_saturated.png)", "", "## Fig. 5: SL against Monte Carlo (Problem 7)",
-             "", "![Fig. 5](fig5_moment_errors.png)", "",
-             "## Interpretation choices and their measured effect", "",
-             "- **One-column noise** (`dispersion = column`): one Brownian motion drives vy and vz "
-             "through G = sigma / mu (paper section 4.1 writes sigma as a vector); `diagonal` "
-             "gives each state its own.",
-             "- **The mass variance**: the printed P0 (1600 kg^2, 40 kg std) gives final spreads "
-             "two times smaller than the paper's figures; 160000 kg^2 (400 kg) reproduces "
-             "Problem 5. Shipped as the default, the printed values in "
-             "`powered_descent_*_as_printed`.",
-             "- **Per-bound chance constraints** (Problem 8): one constraint per actuator bound, "
-             "each at level p, as the paper writes them; squared form, p >= 0.5. The joint "
-             "reading (both bounds together with probability >= p) is bounded by Bonferroni: "
-             "each bound at (1 + p) / 2; measured below.",
-             "- **The control held on each interval** in the collocation of Problems 7 and 8 "
-             "(`scheme = trapezoidal-hold`): with a control per node the trapezoid lets single "
-             "nodes jump between the two branches of the thrust angle, an average that no "
-             "applied control reproduces (the re-integration gaps below); held, NLP, "
-             "re-integration and Monte Carlo agree (the table's columns).",
-             "- **Problem 5, u_z free**: the indirect method does not converge on the default "
-             "reading, whose u_z >= 0 gives the maximising thrust direction a kink; the rows "
-             "'Problem 5, u_z free' solve the mass-variance reading alone by collocation and "
-             "by the indirect method.",
-             "- **Feedback on the deviation from the mean** in the solver (commands at the mean), "
-             "exported in the paper's absolute form u = (rho + Kn x)(cos, sin)(theta + Kd x); "
-             "`feedback_form = absolute` solves in the absolute form.",
-             "- **Weights** of Problems 7 and 8: Q_scale 1e-3 and gain_penalty 1e8 (printed: 1 "
-             "and 1, with which the gains grow without bound).", "",
-             "Measured on %d nodes:" % s["alt_nodes"], "", alternatives, ""] + \
-        local_minima_section(out, s) + needle_section(out) + pontryagin_section(out) + ["## Continuation paths", ""]
-    for name, p in paths.items():
-        steps = p.get("steps", [])
-        lines.append("- `%s` on %s: %s, %d steps accepted, %d rejected%s." % (
-            p["param"], p["problem"], p.get("status"), p["accepted"], p["rejected"],
-            "" if p.get("status") == "completed" else " (%s)" % p.get("reason")))
-        if steps:
-            a, b = steps[0], steps[-1]
-            lines.append("  from %s = %s: tf %s s, final std y %s m; to %s: tf %s s, final std y "
-                         "%s m." % (p["param"], fmt(a["value"]), fmt(a["tf"]),
-                                    fmt(a["final_std"]["y"], 3), fmt(b["value"]), fmt(b["tf"]),
-                                    fmt(b["final_std"]["y"], 3)))
-            if "saturated_fraction" in b:
-                lines.append("  Saturation active in the mean on %s of the horizon at the end "
-                             "(%s at the start); smallest margins umax - s = %s, s - umin = %s."
-                             % (fmt(b["saturated_fraction"], 3), fmt(a["saturated_fraction"], 3),
-                                fmt(b["min_margin_up"], 3), fmt(b["min_margin_down"], 3)))
-            if "near_bound_fraction" in b:
-                lines.append("  |u| within 1e-3 of a bound on %s of the horizon at the end; "
-                             "structure %s, switching times %s." % (
-                                 fmt(b["near_bound_fraction"], 3), b.get("structure"),
-                                 b.get("switching_times")))
-        lines.append("  ![%s](path_%s.png)" % (name, name))
-    lines += ["", "## Accessibility (paper section 4.2)", "", access, "",
-              "## The error indicator (Proposition 3) against the Monte Carlo error", ""] + \
-        indicator_text + ["",
-              "![indicator](error_indicator.png)", "", "## Wall times", "",
-              "| item | method | stage | wall (s) |", "|---|---|---|---|"]
-    lines += ["| %s | %s | %s | %.1f |" % t for t in times]
-    with open(os.path.join(out, "report.md"), "w") as f:
-        f.write("\n".join(lines) + "\n")
-    return indicator_text
+                verdicts.append(PART("verdict_untracked", quantity=what,
+                                     ind_spread=fmt(spread(ind), 3), err_spread=fmt(spread(err), 3),
+                                     rc=fmt(rc[q], 3)))
+        lines.append(PART("verdict", verdicts="; ".join(verdicts)))
+    return lines
 
 
-def update_readme(out, table, indicator_text):
-    res = os.path.join(ROOT, "paper", "results")
-    os.makedirs(res, exist_ok=True)
+def write_report(out, s, reduced, table, paths, access, alternatives, wall, times):
+    printed_mass = P0_PRINTED[4]
+    values = {
+        "title": PART("title_reduced" if reduced else "title"),
+        "reduced_flag": " --reduced" if reduced else "",
+        "machine": platform.machine(), "cores": "%d" % (os.cpu_count() or 1),
+        "platform": platform.platform(), "wall": "%.0f" % wall,
+        "nodes": "%d" % s["nodes"], "coarse_nodes": str(s["coarse_nodes"] or "-"),
+        "ms_intervals": "%d" % s["ms_intervals"], "mc": "%d" % s["mc"],
+        "mc_big": PART("mc_big", mc_big="%d" % s["mc_big"]) if s["mc_big"] else "",
+        "table": table,
+        "printed_mass_variance": "%g" % printed_mass,
+        "printed_mass_std": "%g" % math.sqrt(printed_mass),
+        "printed_Q_scale": WEIGHTS_PRINTED["Q_scale"],
+        "printed_gain_penalty": WEIGHTS_PRINTED["gain_penalty"],
+        "alt_nodes": "%d" % s["alt_nodes"], "alternatives": alternatives,
+        "local_minima": local_minima_section(out, s), "needle": needle_section(out),
+        "pontryagin": pontryagin_section(out),
+        "paths": "".join(line + "\n" for name, p in paths.items() for line in path_lines(name, p)),
+        "accessibility": access,
+        "indicator": "".join(line + "\n" for line in indicator_lines(s, paths)),
+        "wall_times": "\n".join(PART("wall_time_row", item=t[0], method=t[1], stage=t[2],
+                                     wall="%.1f" % t[3]) for t in times),
+    }
+    write_text(out, "report.md", fill(read_template("report.md"), values, "report.md"))
+
+
+def copy_results(out, results):
+    """The committed copy: report.md, table.md and three figures of OUT into `results`."""
+    os.makedirs(results, exist_ok=True)
     for f in ("fig2_open_loop.png", "fig5_moment_errors.png", "error_indicator.png"):
         if os.path.exists(os.path.join(out, f)):
-            shutil.copyfile(os.path.join(out, f), os.path.join(res, f))
+            shutil.copyfile(os.path.join(out, f), os.path.join(results, f))
     for f in ("table.md", "report.md"):
-        shutil.copyfile(os.path.join(out, f), os.path.join(res, f))
-    readme = os.path.join(ROOT, "README.md")
-    text = open(readme).read()
-    begin, end = "<!-- paper-results:begin -->", "<!-- paper-results:end -->"
-    block = (begin + "\n" + "Generated by `make paper` (paper/make_paper.py; full report in "
-             "[paper/results/report.md](paper/results/report.md)).\n\n" + table +
-             "\n![Fig. 2 equivalent](paper/results/fig2_open_loop.png)\n\n"
-             "![Fig. 5 equivalent](paper/results/fig5_moment_errors.png)\n\n"
-             "**The error indicator of Proposition 3** (`error_indicator` in every solution.json, "
-             "paper/results/error_indicator.png) against the Monte Carlo error of the SL:\n\n" +
-             "\n".join(indicator_text) + "\n" + end)
-    if begin in text:
-        a, b = text.index(begin), text.index(end) + len(end)
-        text = text[:a] + block + text[b:]
-    else:
-        text += "\n## Results\n\n" + block + "\n"
-    with open(readme + ".tmp", "w") as f:
-        f.write(text)
-    os.replace(readme + ".tmp", readme)
+        shutil.copyfile(os.path.join(out, f), os.path.join(results, f))
 
 
 def main():
@@ -785,10 +730,10 @@ def main():
     ap.add_argument("--out", default=os.path.join(ROOT, "paper", "out"))
     ap.add_argument("--reduced", action="store_true")
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--readme", action="store_true")
+    ap.add_argument("--results", help="copy the report, table and figures here too")
     a = ap.parse_args()
     if not os.access(BIN, os.X_OK):
-        sys.exit("make_paper: %s is missing: build first (make build)" % BIN)
+        fail("%s is missing: build first (make build)" % BIN)
     t0 = time.time()
     s = settings(a.reduced)
     shutil.rmtree(a.out, ignore_errors=True)
@@ -802,10 +747,10 @@ def main():
         order = ["chance", "saturated", "open_loop", "open_loop_uz_free"]
         jobs = {k: pool.submit(problem_pipeline, k, p, a.out, s,
                                os.path.join(a.out, "statlin-%s.log" % k))
-                for k, p, *_ in sorted(PROBLEMS, key=lambda x: order.index(x[0]))}
+                for k, p in sorted(PROBLEMS, key=lambda x: order.index(x[0]))}
         paths_job = pool.submit(paths_pipeline, a.out, s, os.path.join(a.out, "statlin-paths.log"))
         alt_jobs = [pool.submit(alternative_solve, k, a.out, s) for k in range(len(ALTERNATIVES))]
-        for k, *_ in PROBLEMS:
+        for k, _ in PROBLEMS:
             r, t = jobs[k].result()
             rows += r
             times += t
@@ -823,10 +768,9 @@ def main():
         f.write("item,method,stage,wall_s\n")
         for t in times:
             f.write("%s,%s,%s,%.3f\n" % t)
-    indicator_text = write_report(a.out, s, a.reduced, table, paths, access, alternatives, wall,
-                                  times)
-    if a.readme:
-        update_readme(a.out, table, indicator_text)
+    write_report(a.out, s, a.reduced, table, paths, access, alternatives, wall, times)
+    if a.results:
+        copy_results(a.out, a.results)
     print("make_paper: %s written in %.0f s" % (a.out, wall))
 
 

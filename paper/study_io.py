@@ -1,11 +1,27 @@
-"""What the study scripts beside make_paper.py share: running statlin with a log, and
-writing a study's markdown table and CSV atomically (a temporary name, then rename)."""
+"""What the study scripts beside make_paper.py share: running statlin with a log,
+writing a study's markdown table and CSV atomically (a temporary name, then rename),
+the paper's printed values (data/paper_values.json) and the prose templates
+(paper/templates/)."""
 import csv
 import json
 import os
+import re
 import subprocess
 import sys
 import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TEMPLATES = os.path.join(ROOT, "paper", "templates")
+PAPER_VALUES = os.path.join(ROOT, "data", "paper_values.json")
+PLACEHOLDER = re.compile(r"\{\{(\w+)\}\}")
+PART = re.compile(r"^<!-- (\w+) -->$", re.M)
+
+
+def fail(message):
+    """A one-line error on stderr, prefixed by the script's name; exit 2 (bad input)."""
+    script = os.path.splitext(os.path.basename(sys.argv[0]))[0]
+    print("%s: %s" % (script, message), file=sys.stderr)
+    sys.exit(2)
 
 
 def run_statlin(binary, args, log, allow_failure=False):
@@ -45,3 +61,91 @@ def write_study(results_dir, name, lines, rows):
         w.writeheader()
         w.writerows(rows)
     os.replace(out + ".tmp", out)
+
+
+def fill(text, values, where):
+    """`text` with each {{name}} replaced by the string values[name]. A placeholder
+    without a value, a value without a placeholder or a value that is not a string is
+    an error naming `where`. The values are inserted as they are (not filled again)."""
+    names = set(PLACEHOLDER.findall(text))
+    for name in sorted(names - values.keys()):
+        fail("%s: no value for the placeholder {{%s}}" % (where, name))
+    for name in sorted(values.keys() - names):
+        fail("%s: no placeholder {{%s}} for the value given" % (where, name))
+    for name, v in values.items():
+        if not isinstance(v, str):
+            fail("%s: the value of {{%s}} is %s, not a string" % (where, name, type(v).__name__))
+    return PLACEHOLDER.sub(lambda m: values[m.group(1)], text)
+
+
+def read_template(name):
+    """paper/templates/NAME: its text exactly as stored."""
+    path = os.path.join(TEMPLATES, name)
+    try:
+        with open(path) as f:
+            return f.read()
+    except OSError as e:
+        fail("%s: %s" % (path, e.strerror))
+
+
+class Parts:
+    """The named pieces of a template file: each is the lines after a line
+    `<!-- name -->` up to the next such line, without the newlines that end it (blank
+    lines may separate the pieces). Text before the first marker describes the file.
+    part(name, **values) is that piece filled."""
+
+    def __init__(self, name):
+        self.file = name
+        text = read_template(name)
+        marks = list(PART.finditer(text))
+        self.parts = {}
+        for m, nxt in zip(marks, marks[1:] + [None]):
+            body = text[m.end() + 1:nxt.start() if nxt else len(text)].rstrip("\n")
+            if m.group(1) in self.parts:
+                fail("%s: the part %s is defined twice" % (name, m.group(1)))
+            self.parts[m.group(1)] = body
+
+    def __call__(self, part, /, **values):
+        if part not in self.parts:
+            fail("%s: no part %s" % (self.file, part))
+        return fill(self.parts[part], values, "%s, part %s" % (self.file, part))
+
+
+def paper_values():
+    """data/paper_values.json: the values the paper prints (see its "about")."""
+    try:
+        with open(PAPER_VALUES) as f:
+            return json.load(f)
+    except OSError as e:
+        fail("%s: %s" % (PAPER_VALUES, e.strerror))
+    except ValueError as e:
+        fail("%s: not JSON: %s" % (PAPER_VALUES, e))
+
+
+def _at(values, keys):
+    for i, k in enumerate(keys):
+        if not isinstance(values, dict) or k not in values:
+            fail("%s: no key %s" % (PAPER_VALUES, ".".join(keys[:i + 1])))
+        values = values[k]
+    return values
+
+
+def _is_number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def number(values, *keys):
+    """The number at values[keys[0]][keys[1]]... of paper_values(), as a float; a missing
+    key or a value that is not a number is an error naming the key."""
+    v = _at(values, keys)
+    if not _is_number(v):
+        fail("%s: %s is not a number" % (PAPER_VALUES, ".".join(keys)))
+    return float(v)
+
+
+def numbers(values, count, *keys):
+    """The list of `count` numbers at keys of paper_values(), as floats."""
+    v = _at(values, keys)
+    if not (isinstance(v, list) and len(v) == count and all(map(_is_number, v))):
+        fail("%s: %s is not a list of %d numbers" % (PAPER_VALUES, ".".join(keys), count))
+    return [float(x) for x in v]
