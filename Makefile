@@ -23,9 +23,10 @@ test: build
 demo: build
 	./scripts/demo.sh $(STATLIN)
 
-# Every table and figure of the paper into paper/out/, and the README's Results.
+# Every table and figure of the paper into paper/out/; its report, table and three
+# figures copied to paper/results/ (the committed copy).
 paper: build
-	/usr/bin/python3 paper/make_paper.py --readme
+	/usr/bin/python3 paper/make_paper.py --results paper/results
 
 bench: build
 	./scripts/run-benchmarks.sh $(BUILD)

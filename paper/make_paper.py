@@ -65,20 +65,21 @@ FIGURE = {"open_loop": "fig2_open_loop.png", "chance": "fig3_chance.png",
 STATES = ("y", "z", "vy", "vz")
 
 
-def paper_number(*keys):
-    return number(PAPER, *keys)
-
-
-def paper_result(problem):
-    """(tf, final std per STATES) the paper prints for a built-in problem."""
-    return (paper_number("results", problem, "tf"),
-            tuple(paper_number("results", problem, "final_std", x) for x in STATES))
+# The paper's printed numbers (data/paper_values.json), all read here, at the start.
+RESULTS = {p: (number(PAPER, "results", p, "tf"),  # (tf, final std per STATES)
+               tuple(number(PAPER, "results", p, "final_std", x) for x in STATES))
+           for _, p in PROBLEMS}
+P0_PRINTED = numbers(PAPER, 5, "parameters", "P0_diagonal")
+WEIGHTS_PRINTED = {k: "%g" % number(PAPER, "parameters", k) for k in ("Q_scale", "gain_penalty")}
+P_PRINTED = number(PAPER, "parameters", "chance_p")
+EPS_PRINTED = number(PAPER, "parameters", "saturation_eps")
+ACCESS_RANKS = {"powered_descent_open_loop": number(PAPER, "accessibility_rank", "open_loop_at_most"),
+                "powered_descent_saturated": number(PAPER, "accessibility_rank", "partial_feedback")}
 
 
 def label(key):
     """The table's name of a PROBLEMS key (parts.md: label_KEY)."""
-    values = {"chance": {"p": "%g" % paper_number("parameters", "chance_p")},
-              "saturated": {"eps": "%g" % paper_number("parameters", "saturation_eps")}}
+    values = {"chance": {"p": "%g" % P_PRINTED}, "saturated": {"eps": "%g" % EPS_PRINTED}}
     return PART("label_" + key, **values.get(key, {}))
 
 
@@ -430,13 +431,11 @@ def rank_correlation(a, b):
 # ---- accessibility and the interpretation alternatives ---------------------------------------
 
 def accessibility_table(out, reduced, log):
-    ranks = {"powered_descent_open_loop": "open_loop_at_most",
-             "powered_descent_saturated": "partial_feedback"}
     lines, data = [], []
     for problem in ("powered_descent_open_loop", "powered_descent_saturated", "linear_oscillator",
                     "double_integrator"):
-        system = PART("access_" + problem, **({"rank": "%d" % paper_number(
-            "accessibility_rank", ranks[problem])} if problem in ranks else {}))
+        system = PART("access_" + problem, **({"rank": "%d" % ACCESS_RANKS[problem]}
+                                              if problem in ACCESS_RANKS else {}))
         r = subprocess.run([BIN, "accessibility", problem, "--points", "3" if reduced else "8"],
                            capture_output=True, text=True)
         with open(log, "a") as f:
@@ -454,11 +453,7 @@ def accessibility_table(out, reduced, log):
     return write_text(out, "accessibility.md", text), data
 
 
-# The printed readings: P0, the weights of Problems 7 and 8, and the joint chance
-# constraint at p bounded by Bonferroni (each bound at (1 + p) / 2).
-P0_PRINTED = numbers(PAPER, 5, "parameters", "P0_diagonal")
-WEIGHTS_PRINTED = {k: "%g" % paper_number("parameters", k) for k in ("Q_scale", "gain_penalty")}
-P_PRINTED = paper_number("parameters", "chance_p")
+# The joint chance constraint at the printed p, bounded by Bonferroni: each bound at (1 + p) / 2.
 P_EACH = "%g" % ((1 + P_PRINTED) / 2)
 ALTERNATIVES = [  # (problem, its reading: a part of parts.md and its values, overrides),
     # each against the shipped default
@@ -522,7 +517,7 @@ COLUMNS = (["problem", "method", "converged", "tf", "final_mass", "cost_total", 
 
 def write_table(out, rows):
     for r in rows:
-        tf, std = paper_result(dict(PROBLEMS)[r["problem"]])
+        tf, std = RESULTS[dict(PROBLEMS)[r["problem"]]]
         r["paper_tf"] = tf
         r["diff_tf"] = r["tf"] - tf if "tf" in r else None
         for i, x in enumerate(STATES):
