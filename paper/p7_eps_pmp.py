@@ -18,11 +18,12 @@ import csv
 import os
 import time
 
-from study_io import load, run_statlin, write_study
+from study_io import load, number, paper_values, run_statlin, write_study
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.environ.get("STATLIN_BIN", os.path.join(ROOT, "build", "bin", "statlin"))
 PROBLEM = "powered_descent_saturated"
+EPS = number(paper_values(), "parameters", "saturation_eps")  # the paper's, that of the start
 
 
 def main():
@@ -37,7 +38,7 @@ def main():
     t0 = time.time()
     legs = {
         "down": ["--from", 0.5, "--to", 0.005],
-        "up": ["--from", 0.02, "--to", 0.5, "--init",
+        "up": ["--from", EPS, "--to", 0.5, "--init",
                os.path.join(ROOT, "data", "p7_direct_75652.json")],
     }
     rows = []
