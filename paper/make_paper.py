@@ -48,8 +48,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 PAPER = paper_values()
 PART = Parts("parts.md")
-PROBLEMS = [  # (key, built-in problem): the table's rows, compared with the paper's values
-    ("open_loop", "powered_descent_open_loop"),       # of the built-in problem
+PROBLEMS = [  # (key, built-in problem, whose paper values the key's rows are compared with)
+    ("open_loop", "powered_descent_open_loop"),
     ("chance", "powered_descent_chance"),
     ("saturated", "powered_descent_saturated"),
     ("open_loop_uz_free", "powered_descent_open_loop"),
@@ -73,8 +73,9 @@ P0_PRINTED = numbers(PAPER, 5, "parameters", "P0_diagonal")
 WEIGHTS_PRINTED = {k: "%g" % number(PAPER, "parameters", k) for k in ("Q_scale", "gain_penalty")}
 P_PRINTED = number(PAPER, "parameters", "chance_p")
 EPS_PRINTED = number(PAPER, "parameters", "saturation_eps")
-ACCESS_RANKS = {"powered_descent_open_loop": number(PAPER, "accessibility_rank", "open_loop_at_most"),
-                "powered_descent_saturated": number(PAPER, "accessibility_rank", "partial_feedback")}
+ACCESS_RANKS = {
+    "powered_descent_open_loop": number(PAPER, "accessibility_rank", "open_loop_at_most"),
+    "powered_descent_saturated": number(PAPER, "accessibility_rank", "partial_feedback")}
 
 
 def label(key):
@@ -84,6 +85,7 @@ def label(key):
 
 
 def write_text(out, name, text):
+    """OUT/name holds `text`; returns it."""
     with open(os.path.join(out, name), "w") as f:
         f.write(text)
     return text
@@ -592,7 +594,7 @@ def needle_section(out):
         e = load(path)
         for i, r in enumerate(e["rounds"]):
             rows.append(PART(
-                "needle_row", problem=label(key), round="%d" % (i + 1), **{"from": r["from"]},
+                "needle_row", problem=label(key), round="%d" % (i + 1), start=r["from"],
                 replaced="%d" % r["replaced"], largest_gain=fmt(r["largest_gain"], 3),
                 cost=fmt(r.get("cost"), 7), tf=fmt(r.get("tf"), 6),
                 kept=e["kept"] if i == 0 else ""))
@@ -628,9 +630,10 @@ def path_lines(name, p):
         lines = [PART("path_stopped", reason=str(p.get("reason")), **head)]
     if steps:
         a, b = steps[0], steps[-1]
-        lines.append(PART("path_ends", param=p["param"], to=fmt(b["value"]), tf_from=fmt(a["tf"]),
+        lines.append(PART("path_ends", param=p["param"], value_from=fmt(a["value"]),
+                          value_to=fmt(b["value"]), tf_from=fmt(a["tf"]),
                           std_from=fmt(a["final_std"]["y"], 3), tf_to=fmt(b["tf"]),
-                          std_to=fmt(b["final_std"]["y"], 3), **{"from": fmt(a["value"])}))
+                          std_to=fmt(b["final_std"]["y"], 3)))
         if "saturated_fraction" in b:
             lines.append(PART("path_saturation", end=fmt(b["saturated_fraction"], 3),
                               start=fmt(a["saturated_fraction"], 3),
@@ -667,9 +670,9 @@ def indicator_lines(s, paths):
         # move by more than 2x along the path and their rank correlation is >= 0.8.
         spread = lambda v: max(v) / max(min(v), 1e-300)
         verdicts = []
-        for quantity, q in (("mean", "mean"), ("covariance", "cov")):
+        for q in ("mean", "cov"):
             err = [x["mc_max_rel_err_" + q] for x in steps]
-            what = PART("quantity_" + quantity)
+            what = PART("quantity_" + q)
             if spread(ind) < 1.1 and spread(err) < 1.1:
                 verdicts.append(PART("verdict_still", quantity=what))
             elif spread(ind) > 2 and spread(err) > 2 and rc[q] >= 0.8:
