@@ -7,11 +7,11 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "cli/commands.hpp"
 #include "core/errors.hpp"
 #include "io/atomic_file.hpp"
+#include "io/csv.hpp"
 #include "io/outputs.hpp"
 #include "io/solution_file.hpp"
 #include "problems/registry.hpp"
@@ -22,14 +22,14 @@ namespace statlin::cli {
 namespace {
 
 std::string pmp_csv(const PontryaginCheck& r) {
-  std::ostringstream out;
-  out.precision(12);
-  out << "t,H,H_scale,dH_du,lc_max_eigenvalue,ascent_gain,ascent_step,ascent_failed,sampled_gap\n";
+  std::vector<std::vector<double>> rows;
   for (const PontryaginNode& n : r.nodes)
-    out << n.t << ',' << n.H << ',' << n.H_scale << ',' << n.dH_du << ',' << n.lc_max_eigenvalue
-        << ',' << n.ascent_gain << ',' << n.ascent_step << ',' << (n.ascent_error.empty() ? 0 : 1)
-        << ',' << n.sampled_gap << '\n';
-  return out.str();
+    rows.push_back({n.t, n.H, n.H_scale, n.dH_du, n.lc_max_eigenvalue, n.ascent_gain, n.ascent_step,
+                    n.ascent_error.empty() ? 0.0 : 1.0, n.sampled_gap});
+  // 12 significant digits: pmp.csv's format.
+  return format_csv({"t", "H", "H_scale", "dH_du", "lc_max_eigenvalue", "ascent_gain",
+                     "ascent_step", "ascent_failed", "sampled_gap"},
+                    rows, 12);
 }
 
 // NaN is not JSON: null.

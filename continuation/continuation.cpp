@@ -6,17 +6,14 @@
 #include <map>
 #include <sstream>
 
+#include "core/clock.hpp"
 #include "core/errors.hpp"
 #include "shooting/shooting_function.hpp"
+#include "solvers/newton.hpp"
 
 namespace statlin {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 std::string number(double v) {
   std::ostringstream s;

@@ -6,8 +6,8 @@
 // IPOPT; optionally the trapezoid with piecewise-constant controls. Costate estimates come from the
 // defect multipliers: with defects written z_{k+1} - z_k - (h/2)(F_k + F_{k+1}) and IPOPT's
 // Lagrangian f + lambda.g, the multipliers obey the discrete form of lambda' = l_z - F_z^T lambda,
-// lambda(tf) = -Phi_z: the costate of the maximum-form Hamiltonian H = lambda.F - l of DESIGN.md
-// §1, without rescaling.
+// lambda(tf) = -Phi_z: the costate of the maximum-form Hamiltonian H = lambda.F - l of
+// docs/methods.md §1, without rescaling.
 #include <array>
 #include <memory>
 #include <optional>

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "core/clock.hpp"
 #include "core/errors.hpp"
 #include "direct/nlp.hpp"
 
@@ -17,7 +18,6 @@ namespace statlin {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
 using Ipopt::Index;
 using Ipopt::Number;
 

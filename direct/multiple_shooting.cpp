@@ -7,6 +7,7 @@
 #include <limits>
 #include <nlopt.hpp>
 
+#include "core/clock.hpp"
 #include "core/errors.hpp"
 #include "core/parallel_for.hpp"
 
@@ -16,7 +17,6 @@ namespace {
 
 constexpr double inf = std::numeric_limits<double>::infinity();
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
-using Clock = std::chrono::steady_clock;
 
 // The Ocp has no quadrature state, so the running cost of an interval of
 // duration T with constant control u is Simpson's rule on the interval's own

@@ -52,7 +52,7 @@ struct MultipleShootingOptions {
 };
 
 // Costates come from the continuity multipliers, in the convention of
-// DESIGN.md §1 (H = lambda.F - l): nu_k estimates lambda(t_{k+1}).
+// docs/methods.md (H = lambda.F - l): nu_k estimates lambda(t_{k+1}).
 DirectSolution solve_multiple_shooting(std::shared_ptr<const Ocp> ocp,
                                        const MultipleShootingOptions& options,
                                        const InitialGuess* guess = nullptr);

@@ -113,7 +113,7 @@ def fmt(x, digits=4):
 
 # ---- per problem: the three methods and the Monte Carlo checks -----------------------
 
-# Local minima of the feedback problems (README, "Local minima and the relaxed
+# Local minima of the feedback problems (docs/studies/p7-local-minima.md, "the relaxed
 # problem"): the relaxed problem on the coarse grid, started from the paper-grid
 # solution, the classical coarse solve from its dominant control and the refinement
 # from there, in rounds (below); the lowest paper-grid optimum is kept as `direct`,
@@ -187,8 +187,7 @@ def relaxation_escape(key, d, s, direct, solve):
         json.dump(record, f, indent=1)
     return best, record["kept_coarse"]
 
-# The maximum condition (README, "From that minimum the indirect method
-# converges"): the feedback problems' direct minima are weak minima, with
+# The maximum condition (docs/studies/p7-indirect.md, "The needle step"): the feedback problems' direct minima are weak minima, with
 # nodes where another maximum of H is higher. `statlin pmp --improve` puts the
 # maximiser there; the direct solve from it reaches a lower minimum (Problem 7:
 # 76304.54 -> 75652.36), from which the indirect method converges. Rounds
@@ -279,7 +278,7 @@ def problem_pipeline(key, problem, out, s, log):
                                           "indirect"), "indirect"))
     elif coarse:
         # From the minimum the needle step reaches, Problem 7 converges (about
-        # 80 s); Problem 8 stops at a fold of the maximum it follows (README).
+        # 80 s); Problem 8 stops at a fold of the maximum it follows (docs/studies/p7-indirect.md).
         methods.append(("indirect", solve("indirect", init + ["--arcs", 20, "--max-wall",
                                                               s["feedback_indirect_wall"]],
                                           "indirect"), "indirect"))

@@ -9,7 +9,7 @@ data/p7_direct_75652.json (the needle step's direct minimum of `make paper`). Fr
 `statlin continue --method indirect` runs down to 0.005 and up to 0.5 (tangent
 predictor, geometric steps). Every accepted step is checked by collocation on
 --check-nodes nodes started from its extremal (the independent criterion: the two
-methods agree within the collocation's discretisation error, README). Writes
+methods agree within the collocation's discretisation error, docs/studies/eps-families.md). Writes
 p7_eps_indirect.md and .csv and path_eps_indirect_{down,up}.png into --results.
 """
 import argparse

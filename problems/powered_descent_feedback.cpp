@@ -31,7 +31,7 @@ PoweredDescentFeedback<saturation>::PoweredDescentFeedback(const Config& config)
       throw InputError("config key 'p' must be at least 0.5 (p < 0.5 allows a negative margin)");
     quantile_ = normal_quantile(p_level_);
     barrier_ = positive_from_config(config, "barrier", true);
-    // The indirect method's interior penalty on the chance constraints (DESIGN.md §1).
+    // The indirect method's interior penalty on the chance constraints (docs/methods.md).
     data_.control_maximisation.barrier = barrier_;
     data_.path_constraint_names = {"mean_below_max", "mean_above_min", "chance_max", "chance_min"};
   }

@@ -19,7 +19,7 @@
 // The solver works in the deviation form (the default): in the absolute form rho
 // nearly cancels Kn.mbar (mbar_z = 4000 m, so a gain step of 1e-3 /m moves the
 // thrust by 4 T), which left IPOPT with a badly conditioned Newton system. Files
-// always carry the absolute form (DESIGN.md §4): `export_control` / `import_control`
+// always carry the absolute form (docs/file-formats.md): `export_control` / `import_control`
 // convert at the mean, and `sde_drift`, `control_norm` take the absolute form.
 #include <cmath>
 

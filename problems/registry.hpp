@@ -44,7 +44,7 @@ ProblemInstance load_problem_from_toml(const std::string& text, const std::strin
                                        const std::vector<std::string>& overrides = {});
 
 // The same problem with the solver's control parametrisation equal to the
-// exported one (DESIGN.md §4), for integrating the SL under a control that
+// exported one (docs/file-formats.md), for integrating the SL under a control that
 // comes from a file: a control CSV or a solution.json.
 ProblemInstance in_exported_form(const ProblemInstance& instance);
 

@@ -68,6 +68,6 @@ for problem, (label, tf, std) in paper.items():
     for i, name in enumerate(["std y [m]", "std z [m]", "std vy [m/s]", "std vz [m/s]"]):
         mcs = f"{mc['final_std'][i]:.2f} +- {mc['final_std_ci'][i]:.2f}"
         print(f"{name:12s}{sol['final_std'][i]:14.2f}{mcs:>24s}{std[i]:10.1f}")
-print("\nThe readings behind the default configs: README, 'The paper's numbers'.")
+print("\nThe readings behind the default configs: docs/studies/paper-readings.md.")
 PY
 echo "outputs: $out/"

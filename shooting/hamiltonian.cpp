@@ -545,7 +545,7 @@ void Hamiltonian::ascend_smooth(const double* z, const double* lambda, double* u
   throw ControlMaximisationError(msg.str());
 }
 
-// Problem 5 (DESIGN.md §1): F is affine in u except for the mass flow -q |u|,
+// Problem 5 (docs/methods.md): F is affine in u except for the mass flow -q |u|,
 // and l does not depend on u, so for fixed (z, lambda)
 //   H(u) = H0 + <w, u> - c |u|
 // for some H0, w, c. They follow from H at four controls (e_i the unit vectors):

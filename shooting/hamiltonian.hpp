@@ -1,5 +1,5 @@
 #pragma once
-// The Hamiltonian of an OCP in maximum form (DESIGN.md §1), derived from the
+// The Hamiltonian of an OCP in maximum form (docs/methods.md), derived from the
 // problem's F and l by AD, and the state-costate flow of the indirect method.
 //
 //   H~(z, lambda, u) = lambda . F(z, u) - l(z, u) + B(z, u),

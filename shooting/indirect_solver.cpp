@@ -5,16 +5,10 @@
 #include <limits>
 #include <utility>
 
+#include "core/clock.hpp"
 #include "core/errors.hpp"
 
 namespace statlin {
-
-namespace {
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-}  // namespace
 
 // ---- the indirect method ------------------------------------------------------
 

@@ -1,5 +1,5 @@
 #pragma once
-// The shooting function of the indirect method (DESIGN.md §1) for single and
+// The shooting function of the indirect method (docs/methods.md) for single and
 // K-arc multiple shooting, in normalised time s = t / tf with arcs
 // [s_k, s_{k+1}], s_k = k / K.
 //

@@ -1,4 +1,4 @@
-// The command-line contract of DESIGN.md §4, through the real binary
+// The command-line contract of docs/file-formats.md, through the real binary
 // (STATLIN_BINARY): `problems`, `simulate`'s files and headers, and the rules
 // for bad input (exit code 2, one line on stderr naming the key or file,
 // nothing written) and solver failures (exit code 1).
@@ -21,7 +21,7 @@ namespace fs = std::filesystem;
 
 const std::vector<std::string> kDescentStates = {"y", "z", "vy", "vz", "mu"};
 
-// The trajectory.csv header by the rule of DESIGN.md §4.
+// The trajectory.csv header by the rule of docs/file-formats.md.
 std::string expected_header(const std::vector<std::string>& states,
                             const std::vector<std::string>& controls) {
   std::string h = "t";

@@ -47,7 +47,7 @@ TEST(DirectCollocation, TrapezoidalCostateConvergesAtSecondOrderOnTheDoubleInteg
     EXPECT_GT(rate, 1.8) << "costate errors " << errors[i - 1] << " -> " << errors[i];
   }
   EXPECT_LT(errors.back(), 3e-3 * 12.0);  // 0.3% of max|lambda| = 12 at N = 41
-  // lambda(0) carries the sign and scale of DESIGN.md §1: (12, 6) for x(0)=(0,0) -> (1,0), tf=1.
+  // lambda(0) carries the sign and scale of docs/methods.md: (12, 6) for x(0)=(0,0) -> (1,0), tf=1.
   const DirectSolution fine = solve(p, 81, Scheme::trapezoidal);
   EXPECT_NEAR(fine.costate0(0), 12.0, 0.05);
   EXPECT_NEAR(fine.costate0(1), 6.0, 0.05);

@@ -66,7 +66,7 @@ TEST(TrapezoidalHold, IsExactForPiecewiseConstantControlsOnTheDoubleIntegrator) 
   EXPECT_GT(cost, 6.0);  // above the continuous optimum int (6 - 12 t)^2 / 2
 }
 
-// Costates from the defect multipliers keep the indirect convention (DESIGN.md
+// Costates from the defect multipliers keep the indirect convention (docs/methods.md
 // §1) and converge to the analytic ones.
 TEST(TrapezoidalHold, CostateConvergesOnTheDoubleIntegrator) {
   const auto p = load_problem("double_integrator", {});

@@ -248,7 +248,7 @@ INSTANTIATE_TEST_SUITE_P(EveryProblem, IndirectHamiltonian, ::testing::ValuesIn(
 // ---- the control maximisations --------------------------------------------------
 
 TEST(IndirectControlMaximisation, SmoothNewtonFindsTheDoubleIntegratorControl) {
-  // H = lambda1 v + lambda2 u - c - u^2/2: u* = lambda2 (the costate of DESIGN.md §1).
+  // H = lambda1 v + lambda2 u - c - u^2/2: u* = lambda2 (the costate of docs/methods.md).
   const auto problem = load_problem("double_integrator", {"time_weight=0.5"});
   const Hamiltonian h(problem.ocp);
   HamiltonianData d(*problem.ocp);

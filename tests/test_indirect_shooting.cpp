@@ -131,12 +131,12 @@ TEST(IndirectShooting, LayoutOfUnknownsAndEquations) {
   EXPECT_EQ(shooting.equation_names().back(), "H(tf) = 0");
   const auto open_loop = load_problem("powered_descent_open_loop", {});
   ShootingFunction single(open_loop.ocp, tight(1));
-  EXPECT_EQ(single.size(), 21);  // DESIGN.md §1: (lambda(0), tf) for the 2-D descent
+  EXPECT_EQ(single.size(), 21);  // docs/methods.md: (lambda(0), tf) for the 2-D descent
   EXPECT_EQ(single.equation_names()[4], "lambda_m_mu(tf) = -dPhi/dm_mu");
 }
 
 // At the closed-form extremal (lambda(0) = (-beta, alpha) in the convention of
-// DESIGN.md §1) every equation vanishes, on one arc or several.
+// docs/methods.md) every equation vanishes, on one arc or several.
 TEST(IndirectShooting, AnalyticExtremalOfTheDoubleIntegratorIsARoot) {
   const auto p = load_problem("double_integrator", {});
   const DoubleIntegrator model(p.config);

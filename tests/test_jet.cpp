@@ -257,7 +257,7 @@ TEST(Jet, NestedSecondDerivativesMatchDifferencesOfTheGradient) {
   }
 }
 
-// Third derivatives (the order the shooting Jacobian needs, DESIGN.md §1):
+// Third derivatives (the order the shooting Jacobian needs, docs/methods.md):
 // Jet<Jet<Jet<double,2>,2>,2> on a two-variable function, against central
 // differences of the nested-Jet Hessian; the third-derivative tensor must be
 // symmetric in all three indices.

@@ -580,7 +580,7 @@ TEST(MonteCarloCli, PoweredDescentOpenLoopAgreesWithSl) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(r.err.empty()) << r.err;
   const nlohmann::json j = nlohmann::json::parse(st::read_text(out + "/mc.json"));
-  // Every key of DESIGN.md §4.
+  // Every key of docs/file-formats.md.
   for (const char* key :
        {"samples", "seed", "threads", "dt", "steps", "wall_s", "final_mean", "final_std",
         "final_mean_ci", "final_std_ci", "max_rel_err_mean", "max_rel_err_cov"})

@@ -323,7 +323,7 @@ AccessibilityReport accessibility_report(const VectorFieldFamily& fields,
                                          const AccessibilityOptions& options);
 
 // {"target", "min_rank", "max_rank", "points": [{"m", "rank", "singular_values",
-// "gap", ...}], ...} (DESIGN.md §4).
+// "gap", ...}], ...} (docs/file-formats.md).
 nlohmann::json accessibility_json(const AccessibilityReport& report, const std::string& problem);
 
 }  // namespace statlin

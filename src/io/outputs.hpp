@@ -1,5 +1,5 @@
 #pragma once
-// The output files of DESIGN.md §4, as strings (written atomically by the caller).
+// The output files of docs/file-formats.md, as strings (written atomically by the caller).
 #include <nlohmann/json.hpp>
 #include <string>
 

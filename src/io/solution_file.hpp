@@ -14,7 +14,7 @@ nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& solution,
                              const SolutionChecks& checks, const std::string& problem,
                              const nlohmann::json& config, const std::string& config_toml);
 
-// The cost split as solution.json writes it (DESIGN.md §4).
+// The cost split as solution.json writes it (docs/file-formats.md).
 nlohmann::json cost_json(const CostSplit& cost);
 
 std::string solution_trajectory_csv(const Ocp& ocp, const DirectSolution& solution);

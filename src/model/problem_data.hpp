@@ -36,7 +36,7 @@ struct FinalTime {
   double max = std::numeric_limits<double>::infinity();
 };
 
-// How the indirect method maximises H = lambda.F - l over u (DESIGN.md §1). The
+// How the indirect method maximises H = lambda.F - l over u (docs/methods.md). The
 // problem declares it; shooting/ implements it. Both kinds add a log barrier to
 // H, so the shooting solves the penalised problem exactly and continuation
 // takes the weight to 0.

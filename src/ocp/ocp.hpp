@@ -67,7 +67,7 @@ class Ocp {
   // The Hessian of Phi (nz x nz).
   virtual void terminal_cost_hessian(const double* z, double* H) const = 0;
 
-  // The cost split of DESIGN.md §4: l = L(m,u) + tr(Q P) + R(u), Phi = psi(m) + tr(Qf P).
+  // The cost split of docs/file-formats.md: l = L(m,u) + tr(Q P) + R(u), Phi = psi(m) + tr(Qf P).
   struct RunningTerms {
     double L = 0, trQP = 0, R = 0;
   };
@@ -78,7 +78,7 @@ class Ocp {
   virtual TerminalTerms terminal_terms(const double* z) const = 0;
 
   // The solver's control u and the exported one (trajectory.csv, solution.json,
-  // control files: DESIGN.md §4) may be different parametrisations of the same
+  // control files: docs/file-formats.md) may be different parametrisations of the same
   // law, converted at the state z; for most problems they are the same.
   virtual void export_control(const double* z, const double* u, double* out) const = 0;
   virtual void import_control(const double* z, const double* u, double* out) const = 0;

@@ -62,7 +62,7 @@ struct DirectSolution {
   // How u between nodes is meant: linear for collocation, constant on each
   // interval (u_N repeats u_{N-1}) for the shooting methods.
   Interpolation control_interpolation = Interpolation::piecewise_linear;
-  Eigen::MatrixXd costate;  // nz x N, in the convention of DESIGN.md §1
+  Eigen::MatrixXd costate;  // nz x N, in the convention of docs/methods.md
   Eigen::VectorXd costate0;
   Eigen::MatrixXd path_constraints;  // nc x N at the solution
   CostSplit cost;
@@ -105,7 +105,7 @@ struct StoredSolution {
   double tf = 0.0;
   ControlLaw law;
   InitialGuess guess;  // states and controls on the nodes, for --init
-  // The costate on the nodes and at t = 0 (DESIGN.md §1), when the file has them.
+  // The costate on the nodes and at t = 0 (docs/methods.md), when the file has them.
   Eigen::MatrixXd costate;
   Eigen::VectorXd costate0;
 };

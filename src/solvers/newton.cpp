@@ -10,6 +10,7 @@
 #include <sstream>
 #include <utility>
 
+#include "core/clock.hpp"
 #include "core/errors.hpp"
 #include "integrators/sundials_handles.hpp"
 
@@ -17,12 +18,7 @@ namespace statlin {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
 constexpr double inf = std::numeric_limits<double>::infinity();
-
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // Everything the KINSOL and NLopt callbacks share: the system, the scalings,
 // the best point evaluated so far (the restart point after a failure) and the
