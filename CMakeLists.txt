@@ -82,14 +82,24 @@ target_include_directories(statlin_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${SUNDIAL
 target_link_libraries(statlin_core PUBLIC Eigen3::Eigen Boost::boost nlohmann_json::nlohmann_json
   ${SUNDIALS_LIBRARIES} Threads::Threads PRIVATE NLopt::nlopt statlin_warnings)
 
-# ---- problems (problems/) -------------------------------------------------------
+# ---- problems (problems/): every header and source of the folder ------------------
+# A problem is a header that ends with STATLIN_REGISTER_PROBLEM and its TOML in
+# problems/configs/; nothing here names one. The generated unit includes every
+# header, so that each registration is compiled into the library and kept by
+# the linker (problems/registry.cpp calls into it).
+file(GLOB STATLIN_PROBLEM_HEADERS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/problems/*.hpp)
+file(GLOB STATLIN_PROBLEM_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/problems/*.cpp)
+set(STATLIN_PROBLEM_INCLUDES "")
+list(LENGTH STATLIN_PROBLEM_HEADERS STATLIN_PROBLEM_HEADER_COUNT)
+foreach(header ${STATLIN_PROBLEM_HEADERS})
+  get_filename_component(file ${header} NAME)
+  string(APPEND STATLIN_PROBLEM_INCLUDES "#include \"problems/${file}\"\n")
+endforeach()
+configure_file(problems/built_in_problems.cpp.in ${CMAKE_BINARY_DIR}/generated/built_in_problems.cpp
+  @ONLY)
 add_library(statlin_problems
-  problems/powered_descent.cpp
-  problems/powered_descent_open_loop.cpp
-  problems/powered_descent_feedback.cpp
-  problems/linear_oscillator.cpp
-  problems/double_integrator.cpp
-  problems/registry.cpp
+  ${STATLIN_PROBLEM_SOURCES}
+  ${CMAKE_BINARY_DIR}/generated/built_in_problems.cpp
   ${CMAKE_BINARY_DIR}/generated/default_configs.cpp
 )
 target_include_directories(statlin_problems PUBLIC ${CMAKE_SOURCE_DIR})

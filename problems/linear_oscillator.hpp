@@ -6,9 +6,13 @@
 // system and for Monte Carlo.
 #include <Eigen/Dense>
 #include <array>
+#include <cmath>
+#include <limits>
 
 #include "config/config.hpp"
+#include "model/config_matrices.hpp"
 #include "model/problem_data.hpp"
+#include "problems/registry.hpp"
 
 namespace statlin {
 
@@ -19,7 +23,30 @@ struct LinearOscillator {
   static constexpr int nc = 0;
   static constexpr bool stochastic = true;
 
-  explicit LinearOscillator(const Config& config);
+  explicit LinearOscillator(const Config& config) {
+    data_.name = config.string("problem");
+    omega_ = positive_from_config(config, "omega");
+    zeta_ = positive_from_config(config, "zeta", true);
+    control_weight_ = positive_from_config(config, "control_weight");
+    const Eigen::VectorXd sigma = vector_from_config(config, "sigma", 2);
+    const double scale = positive_from_config(config, "sigma_scale", true);
+    sigma_ = {scale * sigma(0), scale * sigma(1)};
+    data_.state_names = {"x", "v"};
+    data_.control_names = {"force"};
+    data_.m0 = vector_from_config(config, "m0", nx);
+    data_.P0 = covariance_from_config(config, "P0", nx);
+    const double q_scale = positive_from_config(config, "Q_scale", true);
+    data_.Q = diagonal_weight_from_config(config, "Q", nx, q_scale);
+    data_.Qf = diagonal_weight_from_config(config, "Qf", nx, q_scale);
+    data_.target = {{0, 0.0}, {1, 0.0}};
+    data_.tf.free = false;
+    data_.tf.value = positive_from_config(config, "tf");
+    data_.tf.min = data_.tf.max = data_.tf.value;
+    const double inf = std::numeric_limits<double>::infinity();
+    data_.u_lower = Eigen::VectorXd::Constant(nu, -inf);
+    data_.u_upper = Eigen::VectorXd::Constant(nu, inf);
+    data_.u_guess = Eigen::VectorXd::Zero(nu);
+  }
   const ProblemData& data() const { return data_; }
 
   template <class T>
@@ -52,14 +79,23 @@ struct LinearOscillator {
   double control_norm(const double*, const double* u) const { return std::abs(u[0]); }
 
   // The matrices of the linear SDE, for closed-form checks.
-  Eigen::Matrix2d A() const;
+  Eigen::Matrix2d A() const {
+    Eigen::Matrix2d A;
+    A << 0.0, 1.0, -omega_ * omega_, -2.0 * zeta_ * omega_;
+    return A;
+  }
   Eigen::Vector2d B() const { return {0.0, 1.0}; }
-  Eigen::Matrix2d GGt() const;
+  Eigen::Matrix2d GGt() const {
+    return Eigen::Vector2d(sigma_[0] * sigma_[0], sigma_[1] * sigma_[1]).asDiagonal();
+  }
 
  private:
   ProblemData data_;
   double omega_ = 1.0, zeta_ = 0.1, control_weight_ = 1.0;
   std::array<double, 2> sigma_{};
 };
+
+STATLIN_REGISTER_PROBLEM(LinearOscillator, "linear_oscillator",
+                         "damped oscillator with additive noise (SL is exact)");
 
 }  // namespace statlin

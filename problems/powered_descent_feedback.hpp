@@ -21,9 +21,18 @@
 // thrust by 4 T), which left IPOPT with a badly conditioned Newton system. Files
 // always carry the absolute form (DESIGN.md §4): `export_control` / `import_control`
 // convert at the mean, and `sde_drift`, `control_norm` take the absolute form.
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
 
+#include "core/errors.hpp"
+#include "core/normal_quantile.hpp"
+#include "diagnostics/accessibility.hpp"
+#include "model/config_matrices.hpp"
 #include "problems/powered_descent.hpp"
+#include "problems/registry.hpp"
 #include "problems/smooth_saturation.hpp"
 
 namespace statlin {
@@ -41,7 +50,83 @@ struct PoweredDescentFeedback {
   static constexpr int nc = saturation == Saturation::none ? 4 : 0;
   static constexpr bool stochastic = true;
 
-  explicit PoweredDescentFeedback(const Config& config);
+  explicit PoweredDescentFeedback(const Config& config) {
+    data_.name = config.string("problem");
+    p_ = powered_descent::read_parameters(config, data_);
+    gain_penalty_ = positive_from_config(config, "gain_penalty", true);
+    const std::string form = config.string("feedback_form");
+    if (form != "deviation" && form != "absolute")
+      throw InputError("config key 'feedback_form' must be \"deviation\" or \"absolute\", got \"" +
+                       form + "\"");
+    deviation_ = form == "deviation";
+    if constexpr (saturation == Saturation::smooth) {
+      eps_ = positive_from_config(config, "eps");
+    } else {
+      p_level_ = config.number("p");
+      if (!(p_level_ > 0.0 && p_level_ < 1.0))
+        throw InputError("config key 'p' must lie in (0, 1)");
+      // Below 1/2 the margin k sqrt(v) is negative and the squared form of the
+      // constraint would no longer be equivalent to it.
+      if (p_level_ < 0.5)
+        throw InputError("config key 'p' must be at least 0.5 (p < 0.5 allows a negative margin)");
+      quantile_ = normal_quantile(p_level_);
+      barrier_ = positive_from_config(config, "barrier", true);
+      // The indirect method's interior penalty on the chance constraints (DESIGN.md §1).
+      data_.control_maximisation.barrier = barrier_;
+      data_.path_constraint_names = {"mean_below_max", "mean_above_min", "chance_max",
+                                     "chance_min"};
+    }
+    data_.control_names = {"rho",   "theta", "Kn_y", "Kn_z",  "Kn_vy",
+                           "Kn_vz", "Kd_y",  "Kd_z", "Kd_vy", "Kd_vz"};
+    data_.control_prefix = "nu_";
+    const double inf = std::numeric_limits<double>::infinity();
+    data_.u_lower = Eigen::VectorXd::Constant(nu, -inf);
+    data_.u_upper = Eigen::VectorXd::Constant(nu, inf);
+    if constexpr (saturation == Saturation::smooth) {
+      // Beyond a margin outside [umin, umax] the smooth saturation is flat (slope
+      // ~ eps^2 / margin^2), so a mean command there carries no information and
+      // no gradient: IPOPT drifted into s ~ 1e3 and the norm gains froze at 0.
+      const double margin = positive_from_config(config, "command_margin", true);
+      if (deviation_) data_.u_lower(0) = p_.umin - margin, data_.u_upper(0) = p_.umax + margin;
+    }
+    const double gain_max = config.number("gain_max");
+    if (!(gain_max >= 0.0)) throw InputError("config key 'gain_max' must be non-negative (or inf)");
+    for (int i = 2; i < nu; ++i) data_.u_lower(i) = -gain_max, data_.u_upper(i) = gain_max;
+    // H~ can have several local maxima in the thrust angle (two on parts of
+    // Problem 7's horizon, README): the indirect method's maximisation also
+    // ascends from the warm start's angle turned by 2 pi k / (n + 1), k = 1..n,
+    // each taken in (-pi, pi], the smaller turns first (n = 3: +-pi/2, pi).
+    const long restarts = config.integer("angle_restarts");
+    if (restarts < 0 || restarts > 64)
+      throw InputError("config key 'angle_restarts' must be in 0..64, got " +
+                       std::to_string(restarts));
+    std::vector<double> turns;
+    for (long k = 1; k <= restarts; ++k)
+      turns.push_back(std::remainder(2 * M_PI * k / (restarts + 1), 2 * M_PI));
+    std::stable_sort(turns.begin(), turns.end(), [](double a, double b) {
+      return std::abs(a) < std::abs(b) - 1e-12 ||
+             (std::abs(std::abs(a) - std::abs(b)) <= 1e-12 && a > b);
+    });
+    for (const double turn : turns) {
+      Eigen::VectorXd offset = Eigen::VectorXd::Zero(nu);
+      offset(1) = turn;
+      data_.control_maximisation.restart_offsets.push_back(offset);
+    }
+    data_.u_guess = Eigen::VectorXd::Zero(nu);
+    data_.u_guess(0) = 0.5 * (p_.umin + p_.umax);
+    data_.u_guess(1) = M_PI / 2;  // thrust pointing up
+    // And from the mid command without gains at the warm start's angle: on
+    // Problem 7's direct solution the command sits at the top of its box at
+    // every node, while a maximum with the command inside it (about 0.78, gains
+    // ~1e-3) is higher by 2e2 to 9e2 and is not reached by turning the angle.
+    Eigen::VectorXd mid = Eigen::VectorXd::Zero(nu);
+    mid(0) = data_.u_guess(0);
+    mid(1) = std::nan("");
+    data_.control_maximisation.restart_points.push_back(mid);
+    // From the constant guess with free gains IPOPT wandered (tf -> 1 s, restoration
+    // failures); with the gains first held at 0 the plan converges like Problem 5.
+    for (int i = 2; i < nu; ++i) data_.warm_start_frozen_controls.push_back(i);
+  }
   const ProblemData& data() const { return data_; }
 
   // rho + Kn.xbar, the thrust norm before saturation.
@@ -144,6 +229,40 @@ struct PoweredDescentFeedback {
     convert(m, nu, out, deviation_ ? 1.0 : 0.0);
   }
 
+  // Files carry the absolute form (DESIGN.md §4).
+  static constexpr const char* exported_form_setting = "feedback_form=absolute";
+
+  // nu = (rho, theta, Kn, Kd) is unbounded. A gain multiplies a state of scale
+  // S_i (1e3 m, 1e2 m/s): the default window |K_i| <= 1 would make the thrust
+  // command ~1e3 and its angle wind ~1e3 rad across the sampling box, so the
+  // jets' coefficients would grow like 1e3^r. Sized instead by the effect over
+  // one state scale: |Kn_i S_i| <= 0.1 (of thrust fraction), |Kd_i S_i| <= 0.5
+  // (rad), rho in [umin, umax], theta within 1 rad of thrust-up. The rank of an
+  // analytic family is the same for any open set of its parameters, so the
+  // window changes the conditioning, not the answer. No admissibility filter:
+  // the paper's claim is over every nu (f_FB has no saturation in Problem 8), and
+  // the chance constraints bound (m, P), in the solver's parametrisation of nu,
+  // not this family's absolute one.
+  AccessibilitySampling accessibility_sampling() const {
+    AccessibilitySampling s = default_sampling(data_);
+    Eigen::VectorXd half(10);
+    half(0) = 0.5 * (p_.umax - p_.umin);
+    half(1) = 1.0;
+    for (int i = 0; i < 4; ++i) {
+      half(2 + i) = 0.1 / s.state_scale(i);
+      half(6 + i) = 0.5 / s.state_scale(i);
+    }
+    Eigen::VectorXd center = Eigen::VectorXd::Zero(10);
+    center(0) = 0.5 * (p_.umin + p_.umax);
+    center(1) = M_PI / 2;
+    // Within the problem's own bounds (e.g. a finite gain_max) where it has them.
+    for (int i = 0; i < 10; ++i) {
+      s.u_lower(i) = std::max(center(i) - half(i), data_.u_lower(i));
+      s.u_upper(i) = std::min(center(i) + half(i), data_.u_upper(i));
+    }
+    return s;
+  }
+
   const powered_descent::Parameters& parameters() const { return p_; }
   double eps() const { return eps_; }
   double chance_level() const { return p_level_; }
@@ -169,5 +288,12 @@ struct PoweredDescentFeedback {
 
 using PoweredDescentSaturated = PoweredDescentFeedback<Saturation::smooth>;
 using PoweredDescentChance = PoweredDescentFeedback<Saturation::none>;
+
+STATLIN_REGISTER_PROBLEM(
+    PoweredDescentSaturated, "powered_descent_saturated",
+    "paper Problem 7: partial feedback nu in R^10 through a smooth saturation (eps)");
+STATLIN_REGISTER_PROBLEM(
+    PoweredDescentChance, "powered_descent_chance",
+    "paper Problem 8: partial feedback nu in R^10 with chance constraints at level p");
 
 }  // namespace statlin

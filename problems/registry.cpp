@@ -1,67 +1,100 @@
 #include "problems/registry.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
 
 #include "core/errors.hpp"
-#include "ocp/ocp_model.hpp"
-#include "problems/accessibility_sampling.hpp"
 #include "problems/default_configs.hpp"
-#include "problems/double_integrator.hpp"
-#include "problems/linear_oscillator.hpp"
-#include "problems/powered_descent_feedback.hpp"
-#include "problems/powered_descent_open_loop.hpp"
 
 namespace statlin {
 
+namespace registry_detail {
+// Defined in the translation unit CMake generates from every header of
+// problems/ (built_in_problems.cpp.in): calling it keeps that unit, and with
+// it the built-in problems' registrations, in any program that uses the
+// registry, although the library is static.
+int built_in_problem_headers();
+
+std::string built_in_config(const std::string& name) {
+  const char* text = embedded_config(name);
+  return text == nullptr ? std::string() : std::string(text);
+}
+}  // namespace registry_detail
+
 namespace {
-template <class Model>
-std::function<std::shared_ptr<const Ocp>(const Config&)> maker() {
-  return [](const Config& config) { return make_ocp(Model(config)); };
+
+// The registrations of this program. Process-wide by necessity: problems
+// register themselves while the program starts, before any configuration
+// exists to carry them. Filled once at start-up, read afterwards.
+struct Registrations {
+  std::mutex mutex;
+  std::map<std::string, ProblemEntry> by_name;
+};
+Registrations& registrations() {
+  static Registrations r;
+  return r;
 }
-template <class Model>
-std::function<AccessibilityProblem(const Config&)> accessibility_maker() {
-  return [](const Config& config) {
-    Model model(config);
-    AccessibilitySampling sampling = accessibility_sampling(model);
-    return AccessibilityProblem{make_field_family(std::move(model)), std::move(sampling)};
-  };
-}
+
 }  // namespace
 
+void register_problem(ProblemEntry entry) {
+  if (entry.name.empty()) throw std::logic_error("statlin: a problem needs a name");
+  Registrations& r = registrations();
+  const std::lock_guard<std::mutex> lock(r.mutex);
+  const auto it = r.by_name.find(entry.name);
+  if (it != r.by_name.end()) {
+    const bool same = it->second.model_type != nullptr && entry.model_type != nullptr &&
+                      *it->second.model_type == *entry.model_type;
+    if (same) return;
+    throw std::logic_error("statlin: two different models are registered as problem '" +
+                           entry.name + "'");
+  }
+  r.by_name.emplace(entry.name, std::move(entry));
+}
+
+ProblemEntry checked_entry(ProblemEntry entry) {
+  const std::string source = "the default config of problem '" + entry.name + "'";
+  if (entry.default_config.empty())
+    throw InputError(source + " is empty: a built-in problem's is problems/configs/" + entry.name +
+                     ".toml; a problem registered from outside passes its TOML text");
+  const Config c = Config::from_toml(entry.default_config, source);
+  if (!c.has("problem") || c.string("problem") != entry.name)
+    throw InputError(source + " needs the key problem = \"" + entry.name + "\"");
+  if (!c.has("nodes"))
+    throw InputError(source +
+                     " needs the key 'nodes' (the grid nodes of the direct methods, e.g. "
+                     "nodes = 50)");
+  (void)c.integer("nodes");
+  entry.continuable = tagged_keys(entry.default_config, "continuable");
+  for (const auto& k : entry.continuable) {
+    if (!c.has(k)) throw InputError(source + ": tagged key '" + k + "' is not a config key");
+    try {
+      (void)c.number(k);
+    } catch (const InputError&) {
+      throw InputError(source + ": key '" + k +
+                       "' is tagged continuable but is not a number (only scalars are continued)");
+    }
+  }
+  if (!entry.make || !entry.accessibility)
+    throw std::logic_error("statlin: problem '" + entry.name + "' has no model");
+  return entry;
+}
+
 std::vector<ProblemEntry> problem_registry() {
-  const std::vector<std::string> descent_common = {"sigma_scale", "Q_scale", "P0_scale"};
-  auto with = [&](std::vector<std::string> extra) {
-    extra.insert(extra.end(), descent_common.begin(), descent_common.end());
-    return extra;
-  };
-  return {
-      {"powered_descent_open_loop", "paper Problem 5: open-loop thrust, umin <= |u| <= umax",
-       default_config("powered_descent_open_loop"), with({"eps_b"}),
-       maker<PoweredDescentOpenLoop>(), accessibility_maker<PoweredDescentOpenLoop>()},
-      {"powered_descent_saturated",
-       "paper Problem 7: partial feedback nu in R^10 through a smooth saturation (eps)",
-       default_config("powered_descent_saturated"), with({"eps", "gain_penalty"}),
-       maker<PoweredDescentSaturated>(), accessibility_maker<PoweredDescentSaturated>()},
-      {"powered_descent_chance",
-       "paper Problem 8: partial feedback nu in R^10 with chance constraints at level p",
-       default_config("powered_descent_chance"), with({"p", "barrier", "gain_penalty"}),
-       maker<PoweredDescentChance>(), accessibility_maker<PoweredDescentChance>()},
-      {"linear_oscillator",
-       "damped oscillator with additive noise (SL is exact)",
-       default_config("linear_oscillator"),
-       {"sigma_scale", "Q_scale", "control_weight"},
-       maker<LinearOscillator>(),
-       accessibility_maker<LinearOscillator>()},
-      {"double_integrator",
-       "deterministic OCP x'' = u with a closed-form solution",
-       default_config("double_integrator"),
-       {"time_weight"},
-       maker<DoubleIntegrator>(),
-       accessibility_maker<DoubleIntegrator>()},
-  };
+  (void)registry_detail::built_in_problem_headers();
+  std::vector<ProblemEntry> entries;
+  {
+    Registrations& r = registrations();
+    const std::lock_guard<std::mutex> lock(r.mutex);
+    for (const auto& [name, e] : r.by_name) entries.push_back(e);
+  }
+  for (auto& e : entries) e = checked_entry(std::move(e));
+  return entries;
 }
 
 ProblemEntry find_problem(const std::string& name) {
@@ -91,11 +124,7 @@ namespace {
 std::string named_config(const std::string& name) {
   for (const auto& e : problem_registry())
     if (e.name == name) return {};
-  try {
-    return default_config(name);
-  } catch (const std::logic_error&) {
-    return {};
-  }
+  return registry_detail::built_in_config(name);
 }
 }  // namespace
 
@@ -127,11 +156,12 @@ ProblemInstance load_problem(const std::string& config_argument,
 }
 
 ProblemInstance in_exported_form(const ProblemInstance& instance) {
-  if (!instance.config.has("feedback_form") ||
-      instance.config.string("feedback_form") == "absolute")
-    return instance;
+  const std::string& setting = instance.entry.exported_form_setting;
+  const std::string key = setting.substr(0, setting.find('='));
+  if (setting.empty() || !instance.config.has(key)) return instance;
   Config config = instance.config;
-  config.apply_override("feedback_form=absolute");
+  config.apply_override(setting);
+  if (config.to_json() == instance.config.to_json()) return instance;
   auto ocp = instance.entry.make(config);
   return {instance.entry, std::move(config), std::move(ocp)};
 }

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -45,33 +46,51 @@ void expect_no_temporary_files(const fs::path& dir) {
 
 // ---- problems ---------------------------------------------------------------------
 
+// Every registered problem is listed once, with exactly the keys its default
+// TOML tags `# continuable`; and the keys the tests and the paper scripts
+// continue in stay continuable.
 TEST(Cli, ProblemsListsEveryProblemAndItsContinuableKeys) {
   st::TempDir dir;
   const auto r = st::run_statlin({"problems"}, dir);
   ASSERT_EQ(r.code, 0) << r.err;
-  const std::vector<std::pair<std::string, std::vector<std::string>>> expected = {
-      {"powered_descent_open_loop", {"eps_b", "sigma_scale", "Q_scale"}},
-      {"powered_descent_saturated", {"eps", "gain_penalty", "sigma_scale", "Q_scale"}},
-      {"powered_descent_chance", {"p", "barrier", "gain_penalty", "sigma_scale", "Q_scale"}},
-      {"linear_oscillator", {"sigma_scale", "Q_scale", "control_weight"}},
-      {"double_integrator", {"time_weight"}},
-  };
   const auto lines = st::lines_of(r.out);
-  for (const auto& [name, keys] : expected) {
-    // The problem's own line, then its block up to the next problem.
-    auto it = std::find(lines.begin(), lines.end(), name);
-    ASSERT_NE(it, lines.end()) << name << " not listed:\n" << r.out;
+  // The problem's own line, then its block up to the next problem.
+  std::map<std::string, std::string> blocks;
+  for (auto it = lines.begin(); it != lines.end(); ++it) {
+    if (it->empty() || (*it)[0] == ' ') continue;
     std::string block;
     for (auto b = it + 1; b != lines.end() && !b->empty() && (*b)[0] == ' '; ++b)
       block += *b + "\n";
-    const auto pos = block.find("continuable:");
-    ASSERT_NE(pos, std::string::npos) << name;
-    const std::string line = block.substr(pos, block.find('\n', pos) - pos);
-    for (const auto& k : keys)
-      EXPECT_NE((line + " ").find(" " + k + " "), std::string::npos) << name << ": " << k;
+    EXPECT_TRUE(blocks.emplace(*it, block).second) << *it << " listed twice";
   }
-  // The registry and the listing agree (no problem forgotten in `expected`).
-  EXPECT_EQ(statlin::problem_registry().size(), expected.size());
+  auto continuable_line = [&](const std::string& name) {
+    const std::string& block = blocks.at(name);
+    const auto pos = block.find("continuable:");
+    return pos == std::string::npos ? std::string()
+                                    : block.substr(pos, block.find('\n', pos) - pos);
+  };
+  const auto registry = statlin::problem_registry();
+  EXPECT_EQ(blocks.size(), registry.size()) << r.out;
+  for (const auto& e : registry) {
+    ASSERT_EQ(blocks.count(e.name), 1u) << e.name << " not listed:\n" << r.out;
+    std::string expected = "continuable:";
+    for (const auto& k : statlin::tagged_keys(e.default_config, "continuable")) expected += " " + k;
+    EXPECT_EQ(continuable_line(e.name), expected) << e.name;
+  }
+  const std::vector<std::pair<std::string, std::vector<std::string>>> relied_on = {
+      {"powered_descent_open_loop", {"eps_b", "sigma_scale", "Q_scale", "P0_scale"}},
+      {"powered_descent_saturated", {"eps", "gain_penalty", "sigma_scale", "Q_scale", "P0_scale"}},
+      {"powered_descent_chance",
+       {"p", "barrier", "gain_penalty", "sigma_scale", "Q_scale", "P0_scale"}},
+      {"linear_oscillator", {"sigma_scale", "Q_scale", "control_weight"}},
+      {"double_integrator", {"time_weight"}},
+  };
+  for (const auto& [name, keys] : relied_on) {
+    ASSERT_EQ(blocks.count(name), 1u) << name << " not listed:\n" << r.out;
+    const std::string line = continuable_line(name) + " ";
+    for (const auto& k : keys)
+      EXPECT_NE(line.find(" " + k + " "), std::string::npos) << name << ": " << k;
+  }
 }
 
 TEST(Cli, ProblemsNamePrintsTomlThatParsesBack) {

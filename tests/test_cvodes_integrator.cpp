@@ -131,11 +131,16 @@ TEST_P(Sensitivities, MatchCentralDifferencesOfTheFlow) {
   const Eigen::VectorXd z0 = o.initial_state();
   const std::vector<double> out_s = {0.0, 0.5, 1.0};
 
+  // Initial values: a mean component (the second one when there are more
+  // than two), the last, and for moment systems a variance near the middle
+  // (when nx > 2) and the covariance of the first and last states.
   SensitivityRequest req;
-  if (nx == 5) {
-    req.initial = {1, 4, nx + packed_index(2, 2, nx), nx + packed_index(0, 4, nx)};
-  } else {
-    req.initial = {0, nx - 1, nx + packed_index(0, nx - 1, nx)};
+  const int first = nx > 2 ? 1 : 0;
+  req.initial = {first};
+  if (nx - 1 != first) req.initial.push_back(nx - 1);
+  if (o.has_moments()) {
+    if (nx > 2) req.initial.push_back(nx + packed_index(nx / 2, nx / 2, nx));
+    req.initial.push_back(nx + packed_index(0, nx - 1, nx));
   }
   if (test::is_feedback(o)) {
     const int cols = static_cast<int>(law.values.cols());
@@ -202,10 +207,16 @@ TEST_P(Sensitivities, MatchCentralDifferencesOfTheFlow) {
                                  << " control values, tf)";
 }
 
+// Every registered problem.
+std::vector<std::string> problem_names() {
+  std::vector<std::string> names;
+  for (const auto& e : problem_registry()) names.push_back(e.name);
+  return names;
+}
+
 std::vector<SensitivityCase> sensitivity_cases() {
   std::vector<SensitivityCase> cases;
-  for (const char* problem :
-       {"powered_descent_open_loop", "powered_descent_saturated", "linear_oscillator"})
+  for (const std::string& problem : problem_names())
     for (Interpolation in : {Interpolation::piecewise_constant, Interpolation::piecewise_linear})
       for (SensitivityRhs r :
            {SensitivityRhs::automatic_differentiation, SensitivityRhs::difference_quotient})
@@ -258,9 +269,7 @@ TEST_P(AgainstOdeint, AgreeAtTightTolerances) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Problems, AgainstOdeint,
-                         ::testing::Values("powered_descent_open_loop", "powered_descent_saturated",
-                                           "linear_oscillator"),
+INSTANTIATE_TEST_SUITE_P(Problems, AgainstOdeint, ::testing::ValuesIn(problem_names()),
                          [](const ::testing::TestParamInfo<std::string>& info) {
                            return info.param;
                          });

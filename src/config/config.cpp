@@ -1,6 +1,7 @@
 #include "config/config.hpp"
 
 #include <toml++/toml.h>
+#include <cctype>
 #include <fstream>
 #include <sstream>
 
@@ -197,6 +198,43 @@ std::string Config::to_toml() const {
   std::ostringstream out;
   out << impl_->table;
   return out.str();
+}
+
+std::vector<std::string> tagged_keys(const std::string& toml_text, const std::string& tag) {
+  auto is_word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
+  std::vector<std::string> keys;
+  std::istringstream in(toml_text);
+  std::string line;
+  while (std::getline(in, line)) {
+    // The comment starts at the first '#' outside a string.
+    std::size_t hash = std::string::npos;
+    char quote = 0;
+    for (std::size_t i = 0; i < line.size(); ++i) {
+      const char c = line[i];
+      if (quote != 0) {
+        if (c == '\\' && quote == '"')
+          ++i;
+        else if (c == quote)
+          quote = 0;
+      } else if (c == '"' || c == '\'') {
+        quote = c;
+      } else if (c == '#') {
+        hash = i;
+        break;
+      }
+    }
+    const std::size_t eq = line.find('=');
+    if (hash == std::string::npos || eq == std::string::npos || eq > hash) continue;
+    const std::size_t start = line.find_first_not_of(" \t#", hash);
+    if (start == std::string::npos || line.compare(start, tag.size(), tag) != 0) continue;
+    if (start + tag.size() < line.size() && is_word(line[start + tag.size()])) continue;
+    const std::size_t k0 = line.find_first_not_of(" \t");
+    std::size_t k1 = eq;
+    while (k1 > k0 && (line[k1 - 1] == ' ' || line[k1 - 1] == '\t')) --k1;
+    if (k0 >= k1) continue;
+    keys.push_back(line.substr(k0, k1 - k0));
+  }
+  return keys;
 }
 
 }  // namespace statlin

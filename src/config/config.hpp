@@ -45,4 +45,9 @@ class Config {
   std::unique_ptr<Impl> impl_;
 };
 
+// The keys of TOML text whose line's comment begins with the word `tag`
+// (`sigma_scale = 1.0  # continuable: scales the noise`), in file order: the
+// way a problem's defaults mark the keys the continuation driver may follow.
+std::vector<std::string> tagged_keys(const std::string& toml_text, const std::string& tag);
+
 }  // namespace statlin

@@ -43,6 +43,7 @@
 #include <vector>
 
 #include "ad/jet.hpp"
+#include "model/model_hooks.hpp"
 #include "model/problem_data.hpp"
 
 namespace statlin {
@@ -235,14 +236,14 @@ AccessibilitySampling default_sampling(const ProblemData& data);
 // whose path constraints are written in the same control as f.
 template <class Model>
 std::function<bool(const Eigen::VectorXd&)> admissible_at_initial_mean(const Model& model) {
-  if constexpr (Model::nc == 0) {
+  if constexpr (model_nc<Model>() == 0) {
     (void)model;
     return {};
   } else {
     return [model](const Eigen::VectorXd& u) {
       const Eigen::VectorXd& m0 = model.data().m0;
       std::array<double, Model::nx * Model::nx> P{};
-      std::array<double, Model::nc> c{};
+      std::array<double, model_nc<Model>()> c{};
       model.path_constraints(m0.data(), P.data(), u.data(), c.data());
       for (double ci : c)
         if (!(ci >= 0.0)) return false;

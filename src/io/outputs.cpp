@@ -56,6 +56,7 @@ nlohmann::json mc_json(const Ocp& ocp, const MonteCarloResult& mc, const MomentE
   j["sl_final_std"] = to_json_array(ocp.covariance(zf).diagonal().cwiseMax(0.0).cwiseSqrt());
   j["max_rel_err_mean"] = errors.max_rel_err_mean;
   j["max_rel_err_cov"] = errors.max_rel_err_cov;
+  j["max_err_mean_over_std"] = errors.max_err_mean_over_std;
   j["paths"] = mc.options.paths;
   j["scheme"] = "Euler-Maruyama (exact saturation for feedback laws)";
   return j;

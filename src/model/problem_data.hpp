@@ -2,22 +2,11 @@
 // The double-valued description of a problem: everything about it that is not
 // a function to differentiate. Models (problems/) fill it from their config.
 //
-// A model is a value type providing, besides `data()`:
-//   static constexpr int nx, nu;     state and control dimensions
-//   static constexpr int nw_max;     columns of G (Brownian dimensions); `data().nw` are active
-//   static constexpr int nc;         number of path constraints c(m, P, u) >= 0
-//   static constexpr bool stochastic; false: a plain OCP on x, no moments
-//   template <class T> void f(const T* x, const T* u, T* dx) const;
-//   template <class T> void G(const T* x, const T* u, T* g) const;   // row-major nx x nw_max
-//   template <class T> T running_cost(const T* x, const T* u) const; // L(x, u)
-//   template <class T> T regularization(const T* u) const;           // R(u)
-//   template <class T> T terminal_cost(const T* x) const;            // psi(x)
-//   template <class T> void path_constraints(const T* m, const T* P, const T* u, T* c) const;
-//   void sde_drift(const double* x, const double* u, double* dx) const;  // drift of the true SDE
-//   double control_norm(const double* m, const double* u) const;     // thrust norm of the mean
-// The templates are written once for any scalar T (double or a nested ad::Jet).
+// What a model provides besides data() (required members, optional hooks and
+// their defaults, the layout of G and the cost convention): model/model_hooks.hpp.
 #include <Eigen/Dense>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -70,8 +59,9 @@ struct ProblemData {
   std::vector<std::string> path_constraint_names;
   Eigen::VectorXd m0;
   Eigen::MatrixXd P0;
-  Eigen::MatrixXd Q;   // running covariance weight: tr(Q P)
-  Eigen::MatrixXd Qf;  // terminal covariance weight: tr(Qf P(tf))
+  Eigen::MatrixXd
+      Q;  // running covariance weight: tr(Q P), added to the running cost by the library
+  Eigen::MatrixXd Qf;  // terminal covariance weight: tr(Qf P(tf)), added to the terminal cost
   std::vector<TargetComponent> target;
   Eigen::VectorXd u_lower, u_upper;  // box bounds on the control (+-inf where none)
   Eigen::VectorXd u_guess;           // a constant control to start from
@@ -85,7 +75,10 @@ struct ProblemData {
   // of an unused control), and at alpha = -1e-8 its NLP bought 0.2% of
   // objective that the projection back onto the bounds gave back.
   bool strict_control_bounds = false;
-  int nw = 0;  // active Brownian dimensions (<= nw_max)
+  // The leading columns of G that Monte Carlo draws Brownian increments for
+  // (the others must be zero); unset: nw_max for a stochastic model, 0 for a
+  // deterministic one (Ocp::nw). The SL uses every column of G regardless.
+  std::optional<int> nw;
 };
 
 }  // namespace statlin

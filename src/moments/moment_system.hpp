@@ -8,23 +8,19 @@
 #include <type_traits>
 
 #include "ad/jet.hpp"
+#include "model/model_hooks.hpp"
 #include "moments/packing.hpp"
 
 namespace statlin {
 
-// A model may linearise its law about a reference: `f_about(x, xref, u, dx)`
-// (a feedback on x - m, see problems/powered_descent_feedback.hpp). The
-// moment system then forms A = D_x f with xref = m held constant.
-template <class M, class = void>
-struct has_f_about : std::false_type {};
-template <class M>
-struct has_f_about<M, std::void_t<decltype(&M::template f_about<double>)>> : std::true_type {};
-
+// A model may linearise its law about a reference, `f_about(x, xref, u, dx)`
+// (a feedback on x - m, see problems/powered_descent_feedback.hpp): A = D_x f
+// is then formed with xref = m held constant.
 // f at the Jet-seeded mean mj (inner level: the A seed), so that fj[i].a = f_i(m)
 // and fj[i].v[j] = A_ij; the outer levels of mj, uj carry the caller's derivatives.
 template <class Model, class J>
 void linearized_f(const Model& model, const J* mj, const J* uj, J* fj) {
-  if constexpr (has_f_about<Model>::value) {
+  if constexpr (hook::has_f_about<Model>) {
     J mref[Model::nx];
     for (int i = 0; i < Model::nx; ++i) mref[i] = J(mj[i].a);
     model.f_about(mj, mref, uj, fj);
@@ -38,8 +34,8 @@ struct MomentSystem {
   static constexpr int nx = Model::nx;
   static constexpr int nu = Model::nu;
   static constexpr int nz = nx + packed_size(nx);
-  static constexpr int nc = Model::nc;
-  static constexpr int nw_max = Model::nw_max;
+  static constexpr int nc = model_nc<Model>();
+  static constexpr int nw_max = model_nw_max<Model>();
   static constexpr bool has_moments = true;
 
   using ModelType = Model;
@@ -62,7 +58,7 @@ struct MomentSystem {
       for (int j = 0; j < nx; ++j) A[i * nx + j] = fj[i].v[j];
     }
     T g[nx * nw_max];
-    model.G(m, u, g);
+    hook::dispersion(model, m, u, g);
     T P[nx * nx];
     unpack_symmetric(z + nx, nx, P);
 
@@ -84,12 +80,13 @@ struct MomentSystem {
 
   template <class T>
   T running_cost(const T* z, const T* u) const {
-    return model.running_cost(z, u) + model.regularization(u) + trace_product(model.data().Q, z);
+    return hook::running_cost(model, z, u) + hook::regularization(model, u) +
+           trace_product(model.data().Q, z);
   }
 
   template <class T>
   T terminal_cost(const T* z) const {
-    return model.terminal_cost(z) + trace_product(model.data().Qf, z);
+    return hook::terminal_cost(model, z) + trace_product(model.data().Qf, z);
   }
 
   template <class T>
@@ -118,8 +115,8 @@ struct DeterministicSystem {
   static constexpr int nx = Model::nx;
   static constexpr int nu = Model::nu;
   static constexpr int nz = nx;
-  static constexpr int nc = Model::nc;
-  static constexpr int nw_max = Model::nw_max;
+  static constexpr int nc = model_nc<Model>();
+  static constexpr int nw_max = model_nw_max<Model>();
   static constexpr bool has_moments = false;
 
   using ModelType = Model;
@@ -133,11 +130,11 @@ struct DeterministicSystem {
   }
   template <class T>
   T running_cost(const T* z, const T* u) const {
-    return model.running_cost(z, u) + model.regularization(u);
+    return hook::running_cost(model, z, u) + hook::regularization(model, u);
   }
   template <class T>
   T terminal_cost(const T* z) const {
-    return model.terminal_cost(z);
+    return hook::terminal_cost(model, z);
   }
   template <class T>
   void path_constraints(const T* z, const T* u, T* c) const {

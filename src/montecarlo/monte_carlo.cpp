@@ -339,6 +339,10 @@ MomentErrors compare_moments(const Ocp& ocp, const MonteCarloResult& mc, const T
     e.rel_err_cov.push_back(ec);
     e.max_rel_err_mean = std::max(e.max_rel_err_mean, em);
     e.max_rel_err_cov = std::max(e.max_rel_err_cov, ec);
+    for (int i = 0; i < nx; ++i)
+      if (e.sl_std(i, k) > 0.0)
+        e.max_err_mean_over_std =
+            std::max(e.max_err_mean_over_std, std::abs(m(i) - mc.mean(i, k)) / e.sl_std(i, k));
   }
   return e;
 }

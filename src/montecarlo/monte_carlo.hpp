@@ -67,6 +67,11 @@ struct MomentErrors {
   std::vector<double> t, rel_err_mean, rel_err_cov;
   Eigen::MatrixXd sl_mean, sl_std;  // nx x M, for plots beside the MC values
   double max_rel_err_mean = 0.0, max_rel_err_cov = 0.0;
+  // max over snapshots and states of |m_SL,i - m_MC,i| / sigma_SL,i: the mean
+  // error in units of the predicted spread, meaningful where the relative form
+  // is not (a mean through zero, or a target of zero, gives it 1 or more).
+  // Entries with sigma_SL,i = 0 (no spread to measure against) are left out.
+  double max_err_mean_over_std = 0.0;
 };
 // `sl` must be a moment trajectory at the MC snapshot times.
 MomentErrors compare_moments(const Ocp& ocp, const MonteCarloResult& mc, const Trajectory& sl);

@@ -1,8 +1,68 @@
 #include "ocp/ocp.hpp"
 
+#include <string>
+
+#include "core/errors.hpp"
 #include "moments/packing.hpp"
 
 namespace statlin {
+
+void validate_problem_data(const Ocp& ocp) {
+  const ProblemData& d = ocp.data();
+  const int nx = ocp.nx(), nu = ocp.nu();
+  const std::string where = "problem '" + d.name + "': data().";
+  auto fail = [&](const std::string& what) { throw InputError(where + what); };
+  auto vector_size = [&](const Eigen::VectorXd& v, int n, const char* name) {
+    if (v.size() != n)
+      fail(std::string(name) + " has " + std::to_string(v.size()) + " entries, expected " +
+           std::to_string(n));
+  };
+  auto square = [&](const Eigen::MatrixXd& M, const char* name, const char* why) {
+    if (M.rows() != nx || M.cols() != nx)
+      fail(std::string(name) + " is " + std::to_string(M.rows()) + " x " +
+           std::to_string(M.cols()) + ", expected nx x nx = " + std::to_string(nx) + " x " +
+           std::to_string(nx) + " (" + why + ")");
+  };
+  vector_size(d.m0, nx, "m0");
+  vector_size(d.u_lower, nu, "u_lower");
+  vector_size(d.u_upper, nu, "u_upper");
+  vector_size(d.u_guess, nu, "u_guess");
+  if (static_cast<int>(d.state_names.size()) != nx)
+    fail("state_names has " + std::to_string(d.state_names.size()) +
+         " names, expected nx = " + std::to_string(nx));
+  if (static_cast<int>(d.control_names.size()) != nu)
+    fail("control_names has " + std::to_string(d.control_names.size()) +
+         " names, expected nu = " + std::to_string(nu));
+  if (!d.path_constraint_names.empty() &&
+      static_cast<int>(d.path_constraint_names.size()) != ocp.nc())
+    fail("path_constraint_names has " + std::to_string(d.path_constraint_names.size()) +
+         " names, expected nc = " + std::to_string(ocp.nc()) + " (or none)");
+  for (const TargetComponent& t : d.target)
+    if (t.index < 0 || t.index >= nx)
+      fail("target names state " + std::to_string(t.index) + ", outside 0.." +
+           std::to_string(nx - 1));
+  if (ocp.has_moments()) {
+    square(d.P0, "P0", "the initial covariance");
+    square(d.Q, "Q", "tr(Q P) is added to the running cost; Zero(nx, nx) for none");
+    square(d.Qf, "Qf", "tr(Qf P(tf)) is added to the terminal cost; Zero(nx, nx) for none");
+  }
+  const int nw_max = ocp.nw_max();
+  if (d.nw && (*d.nw < 0 || *d.nw > nw_max))
+    fail("nw = " + std::to_string(*d.nw) + " lies outside 0..nw_max = " + std::to_string(nw_max));
+  if (!ocp.has_moments()) return;
+  // Monte Carlo draws increments for the first nw columns only: a nonzero
+  // entry beyond them is noise the SL has and the simulation would not.
+  const int nw = ocp.nw();
+  Eigen::VectorXd G(static_cast<Eigen::Index>(nx) * nw_max);
+  ocp.dispersion(d.m0.data(), d.u_guess.data(), G.data());
+  for (int i = 0; i < nx; ++i)
+    for (int w = nw; w < nw_max; ++w)
+      if (G(i * nw_max + w) != 0.0)
+        fail("nw = " + std::to_string(nw) + ", but G(" + std::to_string(i) + ", " +
+             std::to_string(w) + ") = " + std::to_string(G(i * nw_max + w)) +
+             " at (m0, u_guess) (G is row-major nx x nw_max): Monte Carlo would drop that "
+             "noise; leave nw unset to use every column");
+}
 
 void Ocp::control_hessian(const double* z, const double* u, double a, const double* mu,
                           const double* rho, double* Huu) const {

@@ -96,7 +96,9 @@ class Ocp {
   virtual double applied_control_norm(const double* x, const double* u) const = 0;
 
   // ---- layout helpers -------------------------------------------------------
-  int nw() const { return data().nw; }
+  // The Brownian columns Monte Carlo draws: data().nw, or by default all of
+  // G's for a stochastic model and none for a deterministic one.
+  int nw() const { return data().nw ? *data().nw : (has_moments() ? nw_max() : 0); }
   // z0 = (m0, packed P0) or x0.
   Eigen::VectorXd initial_state() const;
   Eigen::VectorXd mean(const double* z) const;
@@ -105,5 +107,12 @@ class Ocp {
   std::vector<std::string> state_column_names() const;
   std::vector<std::string> control_column_names() const;
 };
+
+// Throws InputError, naming the problem and the field, when data() does not
+// fit the OCP's dimensions (m0, P0, Q, Qf, bounds, names, target), when
+// data().nw lies outside 0..nw_max, or when G has a nonzero entry at (m0,
+// u_guess) in a column beyond data().nw, which Monte Carlo would drop.
+// make_ocp calls it on every OCP it builds.
+void validate_problem_data(const Ocp& ocp);
 
 }  // namespace statlin

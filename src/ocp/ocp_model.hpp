@@ -13,16 +13,6 @@
 
 namespace statlin {
 
-template <class M, class = void>
-struct has_export : std::false_type {};
-template <class M>
-struct has_export<M, std::void_t<decltype(&M::export_control)>> : std::true_type {};
-
-template <class M, class = void>
-struct has_applied_norm : std::false_type {};
-template <class M>
-struct has_applied_norm<M, std::void_t<decltype(&M::applied_control_norm)>> : std::true_type {};
-
 template <class System>
 class OcpModel final : public Ocp {
  public:
@@ -161,44 +151,35 @@ class OcpModel final : public Ocp {
 
   RunningTerms running_terms(const double* z, const double* u) const override {
     RunningTerms t;
-    t.L = system_.model.running_cost(z, u);
-    t.R = system_.model.regularization(u);
+    t.L = hook::running_cost(system_.model, z, u);
+    t.R = hook::regularization(system_.model, u);
     t.trQP = system_.running_cost(z, u) - t.L - t.R;
     return t;
   }
   TerminalTerms terminal_terms(const double* z) const override {
     TerminalTerms t;
-    t.psi = system_.model.terminal_cost(z);
+    t.psi = hook::terminal_cost(system_.model, z);
     t.trQfP = system_.terminal_cost(z) - t.psi;
     return t;
   }
 
   void sde_drift(const double* x, const double* u, double* dx) const override {
-    system_.model.sde_drift(x, u, dx);
+    hook::sde_drift(system_.model, x, u, dx);
   }
   void dispersion(const double* x, const double* u, double* G) const override {
-    system_.model.G(x, u, G);
+    hook::dispersion(system_.model, x, u, G);
   }
   double control_norm(const double* m, const double* u) const override {
-    return system_.model.control_norm(m, u);
+    return hook::control_norm(system_.model, m, u);
   }
   double applied_control_norm(const double* x, const double* u) const override {
-    if constexpr (has_applied_norm<typename System::ModelType>::value)
-      return system_.model.applied_control_norm(x, u);
-    else
-      return system_.model.control_norm(x, u);
+    return hook::applied_control_norm(system_.model, x, u);
   }
   void export_control(const double* z, const double* u, double* out) const override {
-    if constexpr (has_export<typename System::ModelType>::value)
-      system_.model.export_control(z, u, out);
-    else
-      std::copy(u, u + NU, out);
+    hook::export_control(system_.model, z, u, out);
   }
   void import_control(const double* z, const double* u, double* out) const override {
-    if constexpr (has_export<typename System::ModelType>::value)
-      system_.model.import_control(z, u, out);
-    else
-      std::copy(u, u + NU, out);
+    hook::import_control(system_.model, z, u, out);
   }
 
  private:
@@ -258,7 +239,7 @@ class OcpModel final : public Ocp {
       w[r] = W1(r < NX ? z[r] : u[r - NX]);
       w[r].v[r] = 1.0;
     }
-    model.G(w, w + NX, g);
+    hook::dispersion(model, w, w + NX, g);
     double P[NX * NX], A[NX * NX];
     unpack_symmetric(z + NX, NX, P);
     for (int i = 0; i < NX; ++i)
@@ -376,8 +357,8 @@ class OcpModel final : public Ocp {
     for (int i = 0; i < NU; ++i) uj[i] = JA(w[NX + i]);
     linearized_f(model, mj, uj, fj);
     W2 g[NX * System::nw_max];
-    model.G(w, w + NX, g);
-    W2 phi = a * (model.running_cost(w, w + NX) + model.regularization(w + NX));
+    hook::dispersion(model, w, w + NX, g);
+    W2 phi = a * (hook::running_cost(model, w, w + NX) + hook::regularization(model, w + NX));
     for (int i = 0; i < NX; ++i) {
       if (mu[i] != 0.0) phi += mu[i] * fj[i].a;
       for (int k = 0; k < NX; ++k)
@@ -441,15 +422,23 @@ class OcpModel final : public Ocp {
   System system_;
 };
 
-// The OCP of a model: its statistical linearization, or the plain OCP of a
-// deterministic model.
+// The OCP of a model (model/model_hooks.hpp): its statistical linearization,
+// or the plain OCP of a deterministic model. Throws InputError when the
+// model's data() does not fit it (validate_problem_data).
 template <class Model>
 std::shared_ptr<const Ocp> make_ocp(Model model) {
-  if constexpr (Model::stochastic)
-    return std::make_shared<OcpModel<MomentSystem<Model>>>(MomentSystem<Model>(std::move(model)));
-  else
-    return std::make_shared<OcpModel<DeterministicSystem<Model>>>(
-        DeterministicSystem<Model>(std::move(model)));
+  if constexpr (check_model<Model>()) {
+    std::shared_ptr<const Ocp> ocp;
+    if constexpr (Model::stochastic)
+      ocp = std::make_shared<OcpModel<MomentSystem<Model>>>(MomentSystem<Model>(std::move(model)));
+    else
+      ocp = std::make_shared<OcpModel<DeterministicSystem<Model>>>(
+          DeterministicSystem<Model>(std::move(model)));
+    validate_problem_data(*ocp);
+    return ocp;
+  } else {
+    return nullptr;
+  }
 }
 
 }  // namespace statlin
