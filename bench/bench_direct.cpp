@@ -9,6 +9,7 @@
 #include "direct/collocation.hpp"
 #include "direct/multiple_shooting.hpp"
 #include "problems/registry.hpp"
+#include "studies/solve.hpp"
 
 namespace {
 
@@ -55,13 +56,13 @@ CoarseStart coarse_start(const char* problem, int nodes, int ordering = kDefault
 void solve_direct(benchmark::State& state, const char* problem, statlin::Scheme scheme,
                   int ordering) {
   const auto p = statlin::load_problem(problem, {});
-  statlin::DirectOptions options;
-  options.nodes = 150;
-  options.scheme = scheme;
-  options.ipopt.mumps_pivot_order = ordering;
+  statlin::SolveOptions options;  // the direct method
+  options.direct.nodes = 150;
+  options.direct.scheme = scheme;
+  options.direct.ipopt.mumps_pivot_order = ordering;
   statlin::NlpSummary last;
   for (auto _ : state) {
-    const auto sol = statlin::solve_collocation(p.ocp, options);
+    const auto sol = statlin::solve(p.ocp, options).solution;
     benchmark::DoNotOptimize(sol.tf);
     last = sol.summary;
   }
@@ -74,14 +75,16 @@ void solve_direct(benchmark::State& state, const char* problem, statlin::Scheme 
 // solve is set-up, reported as coarse_s. Once more on 2 threads (DirectOptions::threads).
 void solve_refined(benchmark::State& state, const char* problem, int threads, int ordering) {
   const CoarseStart c = coarse_start(problem, 40, ordering);
-  statlin::DirectOptions options;
-  options.nodes = 150;
-  options.ipopt.mumps_pivot_order = ordering;
-  options.scheme = statlin::Scheme::trapezoidal_hold;
-  options.threads = threads;  // the same bits for any count
+  statlin::SolveOptions options;  // the direct method
+  options.direct.nodes = 150;
+  options.direct.ipopt.mumps_pivot_order = ordering;
+  options.direct.scheme = statlin::Scheme::trapezoidal_hold;
+  options.direct.threads = threads;  // the same bits for any count
+  statlin::SolveStart start;
+  start.guess = c.guess;
   statlin::NlpSummary last;
   for (auto _ : state) {
-    const auto sol = statlin::solve_collocation(c.problem.ocp, options, &c.guess);
+    const auto sol = statlin::solve(c.problem.ocp, options, start).solution;
     benchmark::DoNotOptimize(sol.tf);
     last = sol.summary;
   }
