@@ -552,7 +552,7 @@ void Hamiltonian::ascend_smooth(const double* z, const double* lambda, double* u
 //   H(e0) - H(-e0) = 2 w0,  H(2 e0) - 2 H(e0) = -H0,  c = H0 + w0 - H(e0),
 //   w_j = H(e_j) - H0 + c  (j >= 1),
 // evaluated away from u = 0, where |u| has no derivative. (The identity is a
-// test of record: tests/test_indirect_hamiltonian.cpp.) With u = n d, |d| = 1,
+// test of record: tests/unit/test_indirect_hamiltonian.cpp.) With u = n d, |d| = 1,
 // H~ = H0 + n <w, d> - c n + eps_b (log(n - a) + log(b - n)) is maximal at
 // d = w / |w| and at the n where the switching function sigma = |w| - c
 // balances the barrier: writing n = (a + b)/2 + x, h = (b - a)/2,

@@ -286,7 +286,7 @@ class OcpModel final : public Ocp {
   //   phi = mu_m . f(w) + 2 sum_ik (S P)_ik A_ik(w) + tr(S G G^T(w)) + a (L(w) + R(u)) + a tr(Q P),
   // w = (m, u). phi is linear in P, so the P-P block is zero, the w-P block needs
   // only D_w A (second derivatives of f), and the w-w block third derivatives of f
-  // with P held constant. Equal to the reference to rounding (tests/test_node_hessian.cpp).
+  // with P held constant. Equal to the reference to rounding (tests/unit/test_node_hessian.cpp).
   template <class Map>
   void moment_hessian(const double* z, const double* u, double a, const double* mu, Map& Hm) const {
     constexpr int NW = NX + NU;
