@@ -13,16 +13,10 @@
 #include "io/solution_file.hpp"
 #include "problems/double_integrator.hpp"
 #include "problems/registry.hpp"
+#include "support/direct_collocation_support.hpp"
 
 namespace statlin::testing {
 namespace {
-
-DirectSolution solve(const ProblemInstance& p, int nodes, Scheme scheme) {
-  DirectOptions o;
-  o.nodes = nodes;
-  o.scheme = scheme;
-  return solve_collocation(p.ocp, o);
-}
 
 TEST(DirectCollocation, OpenLoopPoweredDescentAtACoarseGrid) {
   const auto p = load_problem("powered_descent_open_loop_as_printed", {});

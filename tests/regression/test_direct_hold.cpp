@@ -18,6 +18,7 @@
 #include "problems/double_integrator.hpp"
 #include "problems/registry.hpp"
 #include "support/cli_run.hpp"
+#include "support/direct_hold_support.hpp"
 
 namespace statlin::testing {
 namespace {
@@ -25,16 +26,6 @@ namespace {
 using testing::read_text;
 using testing::run_statlin;
 using testing::TempDir;
-
-DirectSolution solve_hold(const ProblemInstance& p, int nodes,
-                          const DirectSolution* start = nullptr) {
-  DirectOptions o;
-  o.nodes = nodes;
-  o.scheme = Scheme::trapezoidal_hold;
-  if (start == nullptr) return solve_collocation(p.ocp, o);
-  const InitialGuess g = initial_guess_from(*start);
-  return solve_collocation(p.ocp, o, &g);
-}
 
 // Problem 7 (default reading): the gap between the NLP's final mean and the
 // re-integration of its control falls at second order when N doubles.

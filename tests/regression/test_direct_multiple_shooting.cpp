@@ -15,21 +15,10 @@
 #include "direct/multiple_shooting.hpp"
 #include "problems/double_integrator.hpp"
 #include "problems/registry.hpp"
+#include "support/direct_multiple_shooting_support.hpp"
 
 namespace statlin::testing {
 namespace {
-
-DirectSolution shoot(const ProblemInstance& p, int K) {
-  MultipleShootingOptions o;
-  o.intervals = K;
-  return solve_multiple_shooting(p.ocp, o);
-}
-
-void print(const char* what, const DirectSolution& s) {
-  std::cout << what << ": tf " << s.tf << " s, cost " << s.cost.total << ", "
-            << s.summary.iterations << " iterations, " << s.summary.wall_s << " s ("
-            << s.summary.termination << ")\n";
-}
 
 TEST(MultipleShooting, OpenLoopPoweredDescentAgreesWithCollocation) {
   const auto p = load_problem("powered_descent_open_loop_as_printed", {});

@@ -7,17 +7,10 @@
 #include "direct/collocation.hpp"
 #include "io/solution_file.hpp"
 #include "problems/registry.hpp"
+#include "support/error_indicator_support.hpp"
 
 namespace statlin::testing {
 namespace {
-
-DirectSolution coarse_solution(const std::shared_ptr<const Ocp>& ocp) {
-  DirectOptions d;
-  d.nodes = 21;
-  const DirectSolution sol = solve_collocation(ocp, d);
-  EXPECT_TRUE(sol.summary.converged);
-  return sol;
-}
 
 TEST(ErrorIndicator, IsZeroWithoutUncertaintyAndGrowsWithTheMassSpread) {
   const auto di = load_problem("double_integrator", {}).ocp;

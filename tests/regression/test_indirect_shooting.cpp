@@ -17,17 +17,13 @@
 #include "problems/double_integrator.hpp"
 #include "problems/registry.hpp"
 #include "shooting/shooting_function.hpp"
+#include "support/indirect_shooting_support.hpp"
 #include "support/numerics_support.hpp"
 
 namespace statlin::testing {
 namespace {
 
 using testing::sci;
-
-struct JacobianReport {
-  DerivativeCheck check;
-  double evaluate_s = 0.0, jacobian_s = 0.0;
-};
 
 // The same (and the same scalings) in random directions d (entries +-1 in the scaled unknowns): J d
 // against Richardson-extrapolated central differences of S along d. Each
@@ -77,15 +73,6 @@ JacobianReport check_shooting_directions(ShootingFunction& shooting, const Eigen
   }
   r.check = compare_jacobians(analytic, best);
   return r;
-}
-
-ShootingOptions tight(int arcs) {
-  ShootingOptions o;
-  o.arcs = arcs;
-  o.rtol = 1e-12;  // the differences divide the integration error by the step; the
-                   // sensitivities keep their default tolerance
-  o.atol = 1e-12;
-  return o;
 }
 
 // Problem 5 with the barrier eps_b = 0.1: a costate shaped like a real one

@@ -16,19 +16,10 @@
 #include "io/solution_file.hpp"
 #include "problems/double_integrator.hpp"
 #include "problems/registry.hpp"
+#include "support/direct_hold_support.hpp"
 
 namespace statlin::testing {
 namespace {
-
-DirectSolution solve_hold(const ProblemInstance& p, int nodes,
-                          const DirectSolution* start = nullptr) {
-  DirectOptions o;
-  o.nodes = nodes;
-  o.scheme = Scheme::trapezoidal_hold;
-  if (start == nullptr) return solve_collocation(p.ocp, o);
-  const InitialGuess g = initial_guess_from(*start);
-  return solve_collocation(p.ocp, o, &g);
-}
 
 // x'' = u with u constant on an interval: the trapezoid integrates v' = u and
 // x' = v (linear in t) exactly, so the NLP states are the re-integrated ones.

@@ -17,17 +17,13 @@
 #include "problems/double_integrator.hpp"
 #include "problems/registry.hpp"
 #include "shooting/shooting_function.hpp"
+#include "support/indirect_shooting_support.hpp"
 #include "support/numerics_support.hpp"
 
 namespace statlin::testing {
 namespace {
 
 using testing::sci;
-
-struct JacobianReport {
-  DerivativeCheck check;
-  double evaluate_s = 0.0, jacobian_s = 0.0;
-};
 
 // Compares J(x) with Richardson-extrapolated central differences of S, in the
 // unknowns scaled by max(1, |x_i|) and each equation scaled by the largest
@@ -58,15 +54,6 @@ JacobianReport check_shooting_jacobian(ShootingFunction& shooting, const Eigen::
   };
   r.check = testing::richardson_check(f, x, J, col, row, step);
   return r;
-}
-
-ShootingOptions tight(int arcs) {
-  ShootingOptions o;
-  o.arcs = arcs;
-  o.rtol = 1e-12;  // the differences divide the integration error by the step; the
-                   // sensitivities keep their default tolerance
-  o.atol = 1e-12;
-  return o;
 }
 
 TEST(IndirectShooting, LayoutOfUnknownsAndEquations) {
