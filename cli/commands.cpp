@@ -74,13 +74,11 @@ SolveOptions solve_options(const SolveArgs& a, const Config& config) {
                      ")");
   o.method = *method;
   const bool shooting = o.method != Method::direct;
-  if (a.arcs < 1) throw InputError("--arcs must be at least 1");
   // Shooting integrates every interval with sensitivities: 40 intervals unless asked.
   // The indirect method without --init starts from a collocation on 41 nodes.
   o.direct.nodes = a.nodes > 0 ? a.nodes
                    : shooting  ? 41
                                : static_cast<int>(config.integer("nodes"));
-  if (o.direct.nodes < 3) throw InputError("--nodes must be at least 3");
   o.direct.scheme = collocation_scheme(config, a.scheme);
   if (a.threads < 1) throw InputError("--threads must be at least 1");
   o.direct.threads = a.threads;
@@ -92,9 +90,6 @@ SolveOptions solve_options(const SolveArgs& a, const Config& config) {
   ipopt.tol = a.tol;
   ipopt.exact_hessian = !a.lbfgs;
   if (a.lbfgs_history < 1) throw InputError("--lbfgs-history must be at least 1");
-  if (a.fd_hessian && o.method != Method::multiple_shooting)
-    throw InputError("--fd-hessian needs --method multiple-shooting");
-  if (a.fd_hessian && a.lbfgs) throw InputError("--fd-hessian and --lbfgs exclude each other");
   o.difference_hessian = a.fd_hessian;
   ipopt.lbfgs_history = a.lbfgs_history;
   ipopt.user_scaling = !a.no_scaling;
@@ -105,14 +100,10 @@ SolveOptions solve_options(const SolveArgs& a, const Config& config) {
   o.indirect.newton.max_wall_s = a.max_wall;
   o.relaxed = a.relaxed;
   o.chattering_pieces = a.chattering_pieces;
-  if (a.relaxed) {
-    if (o.method != Method::direct) throw InputError("--relaxed needs --method direct");
-    if (a.chattering_pieces < 1) throw InputError("--chattering-pieces must be at least 1");
-    // The relaxed law must be a held control to be realised by chattering.
-    if (!a.scheme.empty() && o.direct.scheme != Scheme::trapezoidal_hold)
-      throw InputError("--relaxed needs --scheme trapezoidal-hold (its default)");
-    o.direct.scheme = Scheme::trapezoidal_hold;
-  }
+  // The relaxed solve holds the control on each interval unless --scheme says otherwise
+  // (which validate refuses).
+  if (a.relaxed && a.scheme.empty()) o.direct.scheme = Scheme::trapezoidal_hold;
+  validate(o);  // before --init is read or anything is written
   return o;
 }
 

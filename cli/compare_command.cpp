@@ -30,16 +30,10 @@ CompareOptions compare_options(const CompareArgs& a, const Config& config) {
   o.methods.clear();
   for (const auto& m : a.methods) {
     const auto method = method_from_name(m);
-    if (!method || *method == Method::single_shooting)
+    if (!method)
       throw InputError("--methods: '" + m + "' is not direct, multiple-shooting or indirect");
     o.methods.push_back(*method);
   }
-  o.intervals = a.intervals;
-  o.arcs = a.arcs;
-  o.threads = a.threads;
-  o.max_wall_s = a.max_wall;
-  o.nodes = 150;
-  validate(o);  // the limits first, then the config's nodes
   o.nodes = a.nodes > 0 ? a.nodes : static_cast<int>(config.integer("nodes"));
   o.scheme = collocation_scheme(config, "");
   o.intervals = a.intervals;
@@ -50,16 +44,14 @@ CompareOptions compare_options(const CompareArgs& a, const Config& config) {
   return o;
 }
 
-void print_comparison(const Ocp& ocp, const CompareSummary& summary) {
+void print_comparison(const CompareSummary& summary) {
   std::printf("%-18s %-5s %12s %16s %10s %10s %12s\n", "method", "conv", "tf (s)", "cost", "iters",
               "wall (s)", "mean gap");
-  const DirectSolution& direct = summary.rows.front().solution.solution;
   for (const auto& r : summary.rows) {
     const DirectSolution& s = r.solution.solution;
-    const double gap = s.s.size() >= 2 ? mean_gap(ocp, s, direct) : std::nan("");
     std::printf("%-18s %-5s %12.6g %16.10g %10d %10.3g %12.3g\n", method_name(r.method).c_str(),
                 s.summary.converged ? "yes" : "no", s.tf, s.cost.total, s.summary.iterations,
-                s.summary.wall_s, gap);
+                s.summary.wall_s, r.mean_gap_direct);
   }
 }
 
@@ -88,7 +80,7 @@ Action add_compare_command(CLI::App& app) {
     const CompareSummary summary = compare(problem.ocp, options);
     for (const auto& why : summary.skipped) std::cerr << "statlin: compare: " << why << "\n";
     write_compare_files(dir, problem, options, summary);
-    print_comparison(*problem.ocp, summary);
+    print_comparison(summary);
     if (!summary.all_converged()) {
       std::cerr << "statlin: compare: not every method converged; see " << (dir / "compare.json")
                 << "\n";

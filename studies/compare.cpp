@@ -77,6 +77,10 @@ CompareSummary compare(std::shared_ptr<const Ocp> ocp, const CompareOptions& opt
     }
     summary.rows.push_back({m, solve(ocp, o, start)});
   }
+  for (CompareRow& r : summary.rows) {
+    const DirectSolution& s = r.solution.solution;
+    r.mean_gap_direct = s.s.size() >= 2 ? mean_gap(*ocp, s, collocation) : std::nan("");
+  }
   return summary;
 }
 
@@ -102,7 +106,6 @@ nlohmann::json write_compare_files(const std::filesystem::path& dir, const Probl
     const std::string name = method_name(r.method);
     const nlohmann::json files = write_solution_files(dir / name, problem, r.solution);
     const DirectSolution& s = r.solution.solution;
-    const double gap = s.s.size() >= 2 ? mean_gap(ocp, s, direct) : std::nan("");
     std::vector<double> row{double(s.summary.converged),
                             s.tf,
                             s.cost.total,
@@ -115,8 +118,8 @@ nlohmann::json write_compare_files(const std::filesystem::path& dir, const Probl
                            : std::vector<double>(ocp.nx(), std::nan(""));
     row.insert(row.end(), std_f.begin(), std_f.end());
     const double dcost = (s.cost.total - direct.cost.total) / std::abs(direct.cost.total);
-    row.insert(row.end(),
-               {double(s.summary.iterations), s.summary.wall_s, s.tf - direct.tf, dcost, gap});
+    row.insert(row.end(), {double(s.summary.iterations), s.summary.wall_s, s.tf - direct.tf, dcost,
+                           r.mean_gap_direct});
     labels.push_back(name);
     table.push_back(row);
     j["methods"].push_back({{"method", name},
@@ -129,7 +132,7 @@ nlohmann::json write_compare_files(const std::filesystem::path& dir, const Probl
                             {"wall_s", s.summary.wall_s},
                             {"tf_minus_direct", s.tf - direct.tf},
                             {"cost_rel_diff_direct", dcost},
-                            {"mean_gap_direct", gap},
+                            {"mean_gap_direct", r.mean_gap_direct},
                             {"files", (dir / name).string()}});
   }
   j["methods_run"] = static_cast<int>(summary.rows.size());

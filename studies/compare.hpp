@@ -27,6 +27,7 @@ struct CompareOptions {
 struct CompareRow {
   Method method = Method::direct;
   Solution solution;
+  double mean_gap_direct = 0.0;  // mean_gap against the collocation; NaN without a trajectory
 };
 
 struct CompareSummary {

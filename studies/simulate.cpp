@@ -45,7 +45,7 @@ MonteCarloStudy monte_carlo(const std::string& solution_path, const MonteCarloOp
                      "controls, which the Monte Carlo does not sample (its `chattering` block "
                      "has the check on the original problem)");
   const ProblemInstance solver_form = load_problem_from_toml(stored.config_toml, solution_path);
-  MonteCarloStudy f{solution_path, in_exported_form(solver_form), {}, {}, {}, {}};
+  MonteCarloStudy f{in_exported_form(solver_form), {}, {}, {}, {}};
   const Ocp& ocp = *f.problem.ocp;
   if (stored.law.nu() != ocp.nu()) throw InputError(solution_path + ": control dimension differs");
   if (stored.guess.z.rows() != ocp.nz())

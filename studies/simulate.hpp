@@ -38,7 +38,6 @@ void write_simulation_files(const std::filesystem::path& dir, const ProblemInsta
 // CVODES (rtol = atol = 1e-10) under the same law. InputError for a relaxed
 // solution or one whose dimensions differ from its config's problem.
 struct MonteCarloStudy {
-  std::string solution_path;
   ProblemInstance problem;  // in the exported form
   MonteCarloResult result;
   Trajectory sl;

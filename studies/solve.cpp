@@ -63,8 +63,7 @@ std::string method_name(Method method) {
   throw std::logic_error("method_name: unknown method");
 }
 
-Solution solve(std::shared_ptr<const Ocp> ocp, const SolveOptions& options,
-               const SolveStart& start) {
+void validate(const SolveOptions& options) {
   if (options.direct.nodes < 3) throw InputError("--nodes must be at least 3");
   if (options.difference_hessian && options.method != Method::multiple_shooting)
     throw InputError("--fd-hessian needs --method multiple-shooting");
@@ -73,7 +72,16 @@ Solution solve(std::shared_ptr<const Ocp> ocp, const SolveOptions& options,
   if (options.indirect.shooting.arcs < 1) throw InputError("--arcs must be at least 1");
   if (options.relaxed && options.method != Method::direct)
     throw InputError("--relaxed needs --method direct");
+  if (options.relaxed && options.chattering_pieces < 1)
+    throw InputError("--chattering-pieces must be at least 1");
+  // The relaxed law must be a held control to be realised by chattering.
+  if (options.relaxed && options.direct.scheme != Scheme::trapezoidal_hold)
+    throw InputError("--relaxed needs --scheme trapezoidal-hold (its default)");
+}
 
+Solution solve(std::shared_ptr<const Ocp> ocp, const SolveOptions& options,
+               const SolveStart& start) {
+  validate(options);
   const InitialGuess* guess = start.guess ? &*start.guess : nullptr;
   Solution out;
   switch (options.method) {
@@ -82,11 +90,6 @@ Solution solve(std::shared_ptr<const Ocp> ocp, const SolveOptions& options,
       break;
     case Method::direct:
       if (options.relaxed) {
-        if (options.chattering_pieces < 1)
-          throw InputError("--chattering-pieces must be at least 1");
-        // The relaxed law must be a held control to be realised by chattering.
-        if (options.direct.scheme != Scheme::trapezoidal_hold)
-          throw InputError("--relaxed needs --scheme trapezoidal-hold (its default)");
         const auto relaxed = std::make_shared<const RelaxedOcp>(ocp);
         std::optional<InitialGuess> relaxed_start;
         if (guess) relaxed_start = relaxed_guess(*relaxed, *guess, options.direct.nodes);

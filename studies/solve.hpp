@@ -66,7 +66,11 @@ struct Solution {
   bool converged() const { return solution.summary.converged; }
 };
 
-// InputError for options that exclude each other; SolverError when the
+// InputError naming the option that is out of range or excludes another
+// (the flag's spelling, as the command line reports it).
+void validate(const SolveOptions& options);
+
+// validate(options), then the solve. SolverError when the
 // collocation that starts the indirect method does not converge. A method
 // that does not converge returns its last iterate with converged() false.
 Solution solve(std::shared_ptr<const Ocp> ocp, const SolveOptions& options,
