@@ -22,28 +22,32 @@ if(STATLIN_NATIVE)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# The static libraries are linked into the Python module (a shared object) too.
+# Same bits as without: x86-64 PIC changes addressing, not arithmetic (checked
+# with scripts/compare-builds.sh).
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+include(GNUInstallDirs)
+set(STATLIN_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/statlin)
+set(STATLIN_INSTALL_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/statlin)
+set(STATLIN_INSTALL_CONFIGDIR ${CMAKE_INSTALL_DATADIR}/statlin/configs)
 
 option(STATLIN_BUILD_TESTS "Build the unit tests" ON)
 option(STATLIN_BUILD_BENCHMARKS "Build the benchmarks" ON)
 
 # ---- dependencies (all Debian 12 packages; scripts/install-deps.sh) ----------
-find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-find_package(Boost 1.74 REQUIRED)          # Odeint is header-only
-find_package(nlohmann_json 3 REQUIRED)
+# The libraries' own (also read by an installed statlin's package config), then
+# what only the program and the build need.
+include(cmake/statlinDependencies.cmake)
 find_package(CLI11 REQUIRED)
-find_package(NLopt REQUIRED)
-find_package(Threads REQUIRED)
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
-find_path(TOMLPP_INCLUDE toml++/toml.h REQUIRED)
-find_path(SUNDIALS_INCLUDE cvodes/cvodes.h REQUIRED)
-foreach(lib cvodes kinsol nvecserial sunmatrixdense sunlinsoldense generic)
-  find_library(SUNDIALS_${lib}_LIBRARY sundials_${lib} REQUIRED)
-  list(APPEND SUNDIALS_LIBRARIES ${SUNDIALS_${lib}_LIBRARY})
-endforeach()
+find_path(TOMLPP_INCLUDE toml++/toml.h REQUIRED)  # header-only, private to statlin_core
 
+# Our warnings, for our targets only (never a consumer's: BUILD_INTERFACE).
 add_library(statlin_warnings INTERFACE)
 target_compile_options(statlin_warnings INTERFACE -Wall -Wextra)
+set(STATLIN_WARNINGS $<BUILD_INTERFACE:statlin_warnings>)
+
+# The version, for code (core/version.hpp) as for find_package.
+configure_file(src/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/include/core/version.hpp @ONLY)
 
 # ---- the default configs are embedded in the binary ---------------------------
 file(GLOB STATLIN_CONFIGS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/problems/configs/*.toml)
@@ -78,10 +82,13 @@ add_library(statlin_core
   src/diagnostics/accessibility.cpp
   src/diagnostics/solution_checks.cpp
 )
-target_include_directories(statlin_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${SUNDIALS_INCLUDE}
+target_include_directories(statlin_core
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/src>
+         $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated/include>
+         $<INSTALL_INTERFACE:${STATLIN_INSTALL_INCLUDEDIR}>
   PRIVATE ${TOMLPP_INCLUDE})
 target_link_libraries(statlin_core PUBLIC Eigen3::Eigen Boost::boost nlohmann_json::nlohmann_json
-  ${SUNDIALS_LIBRARIES} Threads::Threads PRIVATE NLopt::nlopt statlin_warnings)
+  statlin::SUNDIALS Threads::Threads PRIVATE NLopt::nlopt ${STATLIN_WARNINGS})
 
 # ---- problems (problems/): every header and source of the folder ------------------
 # A problem is a header that ends with STATLIN_REGISTER_PROBLEM and its TOML in
@@ -103,8 +110,8 @@ add_library(statlin_problems
   ${CMAKE_BINARY_DIR}/generated/built_in_problems.cpp
   ${CMAKE_BINARY_DIR}/generated/default_configs.cpp
 )
-target_include_directories(statlin_problems PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(statlin_problems PUBLIC statlin_core PRIVATE statlin_warnings)
+target_include_directories(statlin_problems PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>)
+target_link_libraries(statlin_problems PUBLIC statlin_core PRIVATE ${STATLIN_WARNINGS})
 
 # ---- direct methods (direct/): collocation and multiple shooting, IPOPT ---------
 add_library(statlin_direct
@@ -113,9 +120,9 @@ add_library(statlin_direct
   direct/multiple_shooting.cpp
   direct/relaxation.cpp
 )
-target_include_directories(statlin_direct PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(statlin_direct PUBLIC statlin_core PkgConfig::IPOPT
-  PRIVATE NLopt::nlopt statlin_warnings)
+target_include_directories(statlin_direct PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>)
+target_link_libraries(statlin_direct PUBLIC statlin_core PkgConfig::STATLIN_IPOPT
+  PRIVATE NLopt::nlopt ${STATLIN_WARNINGS})
 
 # ---- indirect method (shooting/): Hamiltonian flow, shooting function, KINSOL / NLopt
 add_library(statlin_shooting
@@ -124,14 +131,14 @@ add_library(statlin_shooting
   shooting/indirect_solver.cpp
   shooting/maximum_condition.cpp
 )
-target_include_directories(statlin_shooting PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(statlin_shooting PUBLIC statlin_core PRIVATE statlin_warnings)
+target_include_directories(statlin_shooting PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>)
+target_link_libraries(statlin_shooting PUBLIC statlin_core PRIVATE ${STATLIN_WARNINGS})
 
 # ---- continuation driver (continuation/): paths in one config parameter ----------
 add_library(statlin_continuation continuation/continuation.cpp)
-target_include_directories(statlin_continuation PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(statlin_continuation PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>)
 target_link_libraries(statlin_continuation PUBLIC statlin_shooting statlin_direct
-  PRIVATE statlin_warnings)
+  PRIVATE ${STATLIN_WARNINGS})
 
 # ---- library entry points (studies/): solve, simulate, monte_carlo, continue_path, compare
 add_library(statlin_studies
@@ -141,14 +148,53 @@ add_library(statlin_studies
   studies/simulate.cpp
   studies/continue_path.cpp
 )
-target_include_directories(statlin_studies PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(statlin_studies PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>)
 target_link_libraries(statlin_studies PUBLIC statlin_problems statlin_direct statlin_shooting
-  statlin_continuation PRIVATE statlin_warnings)
+  statlin_continuation PRIVATE ${STATLIN_WARNINGS})
 
 # ---- command line (cli/) ------------------------------------------------------------
 add_executable(statlin cli/main.cpp cli/commands.cpp cli/accessibility_command.cpp
   cli/continue_command.cpp cli/compare_command.cpp cli/pmp_command.cpp)
-target_link_libraries(statlin PRIVATE statlin_studies CLI11::CLI11 statlin_warnings)
+target_link_libraries(statlin PRIVATE statlin_studies CLI11::CLI11 ${STATLIN_WARNINGS})
+
+# ---- statlin::statlin: every library, for a program or module built on statlin ------
+add_library(statlin_all INTERFACE)
+set_target_properties(statlin_all PROPERTIES EXPORT_NAME statlin)
+target_link_libraries(statlin_all INTERFACE statlin_studies)
+add_library(statlin::statlin ALIAS statlin_all)
+
+# ---- install: headers, libraries, program, configs and the CMake package ------------
+# Headers under include/statlin/ keep the tree's folders ("ocp/ocp.hpp",
+# "studies/solve.hpp"; the include convention of docs/architecture.md).
+install(DIRECTORY src/ DESTINATION ${STATLIN_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
+foreach(dir problems direct shooting continuation studies)
+  install(DIRECTORY ${dir}/ DESTINATION ${STATLIN_INSTALL_INCLUDEDIR}/${dir}
+    FILES_MATCHING PATTERN "*.hpp" PATTERN configs EXCLUDE)
+endforeach()
+install(FILES ${CMAKE_BINARY_DIR}/generated/include/core/version.hpp
+  DESTINATION ${STATLIN_INSTALL_INCLUDEDIR}/core)
+install(DIRECTORY problems/configs/ DESTINATION ${STATLIN_INSTALL_CONFIGDIR})
+foreach(lib core problems direct shooting continuation studies)
+  set_target_properties(statlin_${lib} PROPERTIES EXPORT_NAME ${lib})
+endforeach()
+set_target_properties(statlin PROPERTIES EXPORT_NAME cli)
+install(TARGETS statlin_core statlin_problems statlin_direct statlin_shooting
+  statlin_continuation statlin_studies statlin_all statlin
+  EXPORT statlinTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(EXPORT statlinTargets NAMESPACE statlin:: DESTINATION ${STATLIN_INSTALL_CMAKEDIR})
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/statlinConfig.cmake.in
+  ${CMAKE_BINARY_DIR}/generated/statlinConfig.cmake
+  INSTALL_DESTINATION ${STATLIN_INSTALL_CMAKEDIR}
+  PATH_VARS CMAKE_INSTALL_INCLUDEDIR STATLIN_INSTALL_CONFIGDIR)
+# 0.x: a minor version may change the API.
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/generated/statlinConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/generated/statlinConfig.cmake
+  ${CMAKE_BINARY_DIR}/generated/statlinConfigVersion.cmake cmake/statlinDependencies.cmake
+  DESTINATION ${STATLIN_INSTALL_CMAKEDIR})
 
 if(STATLIN_BUILD_TESTS)
   enable_testing()

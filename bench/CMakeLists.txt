@@ -3,6 +3,6 @@ file(GLOB STATLIN_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/be
 foreach(src ${STATLIN_BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE statlin_studies benchmark::benchmark statlin_warnings)
+  target_link_libraries(${name} PRIVATE statlin_studies benchmark::benchmark ${STATLIN_WARNINGS})
   target_compile_definitions(${name} PRIVATE STATLIN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endforeach()

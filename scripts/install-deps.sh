@@ -15,6 +15,7 @@ packages=(
   libbenchmark-dev
   libcli11-dev nlohmann-json3-dev libtomlplusplus-dev
   python3-numpy python3-matplotlib
+  pybind11-dev python3-dev python3-pytest   # the Python module (python/) and its tests
 )
 
 missing=()

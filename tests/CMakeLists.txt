@@ -12,7 +12,7 @@ foreach(kind unit cli regression)
   add_executable(statlin_${kind}_tests ${sources})
   target_include_directories(statlin_${kind}_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(statlin_${kind}_tests PRIVATE statlin_studies GTest::gtest_main
-    statlin_warnings)
+    ${STATLIN_WARNINGS})
   target_compile_definitions(statlin_${kind}_tests PRIVATE STATLIN_BINARY="$<TARGET_FILE:statlin>"
     STATLIN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   add_dependencies(statlin_${kind}_tests statlin)
