@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <mutex>
 #include <sstream>
 
 #include "core/clock.hpp"
@@ -222,9 +223,20 @@ void make_scotch_repeatable() {
   [[maybe_unused]] static const int once = setenv("SCOTCH_PTHREAD_NUMBER", "1", 1);
 }
 
+// MUMPS, IPOPT's only linear solver here, is not thread-safe, and IPOPT 3.11
+// (Debian 12) does not serialise it: concurrent solves in one process corrupt
+// each other. So one IPOPT solve runs at a time; a caller that solves from
+// several threads (the Python module, a user's program) waits here. The
+// function evaluations of one solve still run in parallel (options.threads).
+std::mutex& ipopt_mutex() {
+  static std::mutex mutex;
+  return mutex;
+}
+
 }  // namespace
 
 NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
+  const std::lock_guard<std::mutex> one_solve_at_a_time(ipopt_mutex());
   make_scotch_repeatable();
   NlpResult result;
   double eval_s = 0.0;

@@ -81,6 +81,8 @@ struct NlpResult {
   NlpSummary summary;
 };
 
+// Thread-safe: concurrent calls run one after the other (MUMPS is not
+// thread-safe); summary.wall_s counts the solve, not the wait.
 NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options);
 
 }  // namespace statlin

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <thread>
+#include <vector>
 
 #include "core/errors.hpp"
 #include "io/csv.hpp"
@@ -48,6 +50,27 @@ TEST(Solve, DispatchGivesTheMethodsOwnResultBitForBit) {
   ASSERT_TRUE(ms.converged());
   EXPECT_EQ(ms.solution.cost.total, ms_reference.cost.total);
   EXPECT_EQ(ms.solution.u, ms_reference.u);
+}
+
+// IPOPT with MUMPS is not thread-safe: solve_with_ipopt serialises the
+// solves, so solves from several threads give the serial solve's bits (and
+// do not crash).
+TEST(Solve, ConcurrentSolvesGiveTheSerialBits) {
+  const auto ocp = load_problem("linear_oscillator", {}).ocp;
+  SolveOptions o;
+  o.direct.nodes = 31;
+  const Solution serial = solve(ocp, o);
+  ASSERT_TRUE(serial.converged());
+  std::vector<Solution> concurrent(4);
+  std::vector<std::thread> threads;
+  for (Solution& s : concurrent) threads.emplace_back([&] { s = solve(ocp, o); });
+  for (std::thread& t : threads) t.join();
+  for (const Solution& s : concurrent) {
+    ASSERT_TRUE(s.converged());
+    EXPECT_EQ(s.solution.z, serial.solution.z);
+    EXPECT_EQ(s.solution.u, serial.solution.u);
+    EXPECT_EQ(s.solution.cost.total, serial.solution.cost.total);
+  }
 }
 
 TEST(Solve, IndirectStartsFromACollocationWithoutAStart) {
