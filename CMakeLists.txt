@@ -188,7 +188,7 @@ include(CMakePackageConfigHelpers)
 configure_package_config_file(cmake/statlinConfig.cmake.in
   ${CMAKE_BINARY_DIR}/generated/statlinConfig.cmake
   INSTALL_DESTINATION ${STATLIN_INSTALL_CMAKEDIR}
-  PATH_VARS CMAKE_INSTALL_INCLUDEDIR STATLIN_INSTALL_CONFIGDIR)
+  PATH_VARS STATLIN_INSTALL_INCLUDEDIR STATLIN_INSTALL_CONFIGDIR)
 # 0.x: a minor version may change the API.
 write_basic_package_version_file(${CMAKE_BINARY_DIR}/generated/statlinConfigVersion.cmake
   COMPATIBILITY SameMinorVersion)

@@ -134,9 +134,14 @@ ProblemInstance load_problem(const std::string& config_argument,
     return load_problem_from_toml(text, config_argument, overrides);
   std::string name = config_argument;
   std::string file_text;
-  const bool is_file =
-      std::filesystem::exists(config_argument) || config_argument.find('/') != std::string::npos ||
+  const bool looks_like_path =
+      config_argument.find('/') != std::string::npos ||
       (config_argument.size() > 5 && config_argument.substr(config_argument.size() - 5) == ".toml");
+  const auto entries = problem_registry();
+  const bool registered = std::any_of(entries.begin(), entries.end(), [&](const ProblemEntry& e) {
+    return e.name == config_argument;
+  });
+  const bool is_file = looks_like_path || (!registered && std::filesystem::exists(config_argument));
   if (is_file) {
     std::ifstream in(config_argument);
     if (!in) throw InputError(config_argument + ": cannot read config file");

@@ -80,9 +80,9 @@ struct ProblemInstance {
   std::shared_ptr<const Ocp> ocp;
 };
 
-// CONFIG as the CLI takes it: a registered problem's name, a shipped config
-// of problems/configs/, or a TOML file whose `problem` key names one; then
-// `--set key=value` overrides, in order.
+// CONFIG as the CLI takes it: a registered problem's name (even where a file of that name
+// exists: `./name` is the file), a shipped config of problems/configs/, or a TOML file whose
+// `problem` key names one; then `--set key=value` overrides, in order.
 ProblemInstance load_problem(const std::string& config_argument,
                              const std::vector<std::string>& overrides);
 

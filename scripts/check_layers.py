@@ -4,7 +4,8 @@
 The allowed dependencies are the table of docs/architecture.md (between the
 `layers:begin` and `layers:end` markers), so the rule is written once. Every
 quoted include must name its folder ("ocp/ocp.hpp", "direct/collocation.hpp");
-tests/ and bench/ may also include their own support headers by file name.
+tests/ and bench/ may also include their own support headers by file name, and
+an example (examples/<name>/) its own headers and generated ones.
 
     /usr/bin/python3 scripts/check_layers.py [ROOT]
 """
@@ -66,6 +67,8 @@ def main():
                 for inc in INCLUDE.findall(open(path, errors="replace").read()):
                     folder = inc.split("/")[0] if "/" in inc else None
                     target = folders.get(folder)
+                    if folder is None and layer == "examples":
+                        continue
                     if target is None:
                         errors.append(f"{rel}: #include \"{inc}\" does not name a layer's folder")
                     elif target not in allowed[layer]:

@@ -33,3 +33,13 @@ add_test(NAME Architecture.IncludesFollowTheLayers
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layers_test.py
   ${CMAKE_SOURCE_DIR})
 set_tests_properties(Architecture.IncludesFollowTheLayers PROPERTIES LABELS unit)
+
+# The installed package as a user gets it: `cmake --install` into a fresh
+# prefix under the build tree, then examples/dubins_obstacles configured
+# against that prefix alone, built and run (tests/install/check_install.py).
+add_test(NAME Install.OutOfTreeExample
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.py
+  --cmake ${CMAKE_COMMAND} --source-dir ${CMAKE_SOURCE_DIR} --build-dir ${CMAKE_BINARY_DIR}
+  --cxx=${CMAKE_CXX_COMPILER} "--launcher=${CMAKE_CXX_COMPILER_LAUNCHER}"
+  "--generator=${CMAKE_GENERATOR}")
+set_tests_properties(Install.OutOfTreeExample PROPERTIES TIMEOUT 900 COST 500 LABELS install)

@@ -30,7 +30,8 @@ def main():
     assert real.returncode == 0, real.stdout + real.stderr
 
     ok = scratch_tree({"src/core/a.hpp": '#include "ocp/ocp.hpp"\n',
-                       "direct/b.cpp": '#include "core/a.hpp"\n'})
+                       "direct/b.cpp": '#include "core/a.hpp"\n',
+                       "examples/e/main.cpp": '#include "studies/solve.hpp"\n#include "e.hpp"\n'})
     assert run(ok).returncode == 0
 
     cases = {
@@ -38,6 +39,7 @@ def main():
         "shooting/s.cpp": ('#include "direct/nlp.hpp"\n', "shooting may not depend on direct"),
         "direct/d.cpp": ('#include "nlp.hpp"\n', "does not name a layer's folder"),
         "problems/p.hpp": ('#include "cli/commands.hpp"\n', "problems may not depend on cli"),
+        "examples/e/main.cpp": ('#include "cli/commands.hpp"\n', "examples may not depend on cli"),
     }
     for rel, (text, message) in cases.items():
         result = run(scratch_tree({rel: text}))

@@ -6,7 +6,11 @@
 // it with the program's.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -230,6 +234,33 @@ TEST(ProblemRegistry, InExportedFormAppliesTheModelsSetting) {
   EXPECT_EQ(again.ocp, exported.ocp);
   const ProblemInstance plain = load_problem("noisy_unicycle", {});
   EXPECT_EQ(in_exported_form(plain).ocp, plain.ocp);
+}
+
+// A program named after its problem, run from its own folder (the install
+// test's example): the registered name is the problem, `./name` the file.
+TEST(ProblemRegistry, ARegisteredNameWinsOverAFileOfThatName) {
+  const std::filesystem::path cwd = std::filesystem::current_path();
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("statlin-registry-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "noisy_unicycle") << "not = [a TOML file\n";
+  std::filesystem::current_path(dir);
+  std::optional<ProblemInstance> by_name;
+  bool file_refused = false;
+  try {
+    by_name = load_problem("noisy_unicycle", {});
+  } catch (const InputError&) {
+  }
+  try {
+    load_problem("./noisy_unicycle", {});
+  } catch (const InputError&) {
+    file_refused = true;
+  }
+  std::filesystem::current_path(cwd);
+  std::filesystem::remove_all(dir);
+  ASSERT_TRUE(by_name.has_value());
+  EXPECT_EQ(by_name->entry.name, "noisy_unicycle");
+  EXPECT_TRUE(file_refused);
 }
 
 }  // namespace
