@@ -7,12 +7,15 @@
 //   1. solve by collocation (studies `solve`)                 -> OUT_DIR/solve/
 //      check: converged; the plan re-integrated by CVODES under its own
 //      control law stays on the collocation's states (solution.json's
-//      `reintegration`); the chance constraint of disc A is active.
+//      `reintegration`); the chance constraints hold at the nodes and both
+//      are active (else the Monte Carlo's counts below would test nothing).
 //   2. Monte Carlo of the written solution (studies `monte_carlo`) -> OUT_DIR/mc/
-//      check: the SL final mean inside the Monte Carlo's 95% confidence
-//      interval, component by component; at every snapshot, the fraction of
-//      samples clear of each disc at least p minus three binomial standard errors.
-//   3. continuation in the noise level, sigma_scale 1 -> SCALE (studies
+//      check: the final mean of theta (exact in the SL: its SDE is linear)
+//      inside the Monte Carlo's 95% interval, and so the exact mean of (x, y),
+//      the SL's corrected by its second-order bias (sl_mean_bias); at every
+//      snapshot, the fraction of samples clear of each disc at least p minus
+//      three binomial standard errors.
+//   3. continuation in the noise level, sigma_scale -> SCALE (studies
 //      `continue_path`, direct method)                          -> OUT_DIR/continue/
 //      check: the path completes; every accepted step re-integrates; the cost
 //      does not decrease with the noise (more noise only tightens the chance
@@ -104,7 +107,6 @@ Arguments parse(int argc, char** argv) {
   }
   if (a.out.empty()) throw statlin::InputError(usage);
   if (a.samples < 100) throw statlin::InputError("--samples must be at least 100");
-  if (!(a.to > 1.0)) throw statlin::InputError("--to must be above 1 (the path starts at 1)");
   return a;
 }
 
@@ -165,6 +167,10 @@ int run(const Arguments& args) {
       statlin::load_problem("dubins_obstacles", args.overrides);
   const dubins::DubinsObstacles model(problem.config);
   const double p = model.chance_level();
+  if (!(args.to > problem.config.number("sigma_scale")))
+    throw statlin::InputError("--to must be above sigma_scale (" +
+                              fmt(problem.config.number("sigma_scale")) +
+                              "), where the continuation starts");
 
   // ---- 1. solve by collocation ------------------------------------------------------------
   statlin::SolveOptions options;
@@ -197,8 +203,8 @@ int run(const Arguments& args) {
                       {"chance_margin_b", margins[1]}};
   save();
   require(solution.converged(), "the collocation did not converge (" + s.summary.termination + ")");
-  // The trapezoid's error on this grid is O(h^2) ~ 1e-3 of the state scale;
-  // a wrong derivative or an unsatisfied defect would show as O(1).
+  // The trapezoid's error is O(h^2) (5e-3 on the default 41 nodes); a wrong
+  // derivative or an unsatisfied defect shows as O(1).
   require(std::isfinite(gap) && gap < 1e-2,
           "the plan re-integrated by CVODES leaves the collocation's states (gap " + fmt(gap) +
               ", " + written["reintegration"]["error"].get<std::string>() + ")");
