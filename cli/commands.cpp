@@ -14,18 +14,13 @@
 #include "studies/simulate.hpp"
 #include "studies/solution_files.hpp"
 #include "studies/solve.hpp"
+#include "studies/solve_arguments.hpp"
 
 namespace statlin::cli {
 
 namespace {
 
-// The Monte Carlo options shared by `simulate` and `mc`.
-struct MonteCarloArgs {
-  long samples = 0;
-  long long seed = 1;  // signed, so that a negative seed is an error rather than a wrap-around
-  int threads = 1, steps = 10000, outputs = 201;
-  long paths = 0;  // `mc --paths`: samples whose paths go to samples.csv
-};
+using MonteCarloArgs = MonteCarloArguments;
 
 void add_monte_carlo_options(CLI::App* cmd, MonteCarloArgs& a, bool samples_required) {
   auto* samples =
@@ -38,90 +33,11 @@ void add_monte_carlo_options(CLI::App* cmd, MonteCarloArgs& a, bool samples_requ
   cmd->add_option("--outputs", a.outputs, "output times / moment snapshots (uniform in t)");
 }
 
-// Validated before anything is computed or written; `samples` = 0 means no Monte Carlo.
-MonteCarloOptions monte_carlo_options(const MonteCarloArgs& a) {
-  if (a.samples < 0) throw InputError("--samples must not be negative");
-  if (a.seed < 0) throw InputError("--seed must not be negative");
-  MonteCarloOptions options;
-  options.samples = a.samples == 0 ? 2 : a.samples;  // validate the rest even without sampling
-  options.seed = static_cast<std::uint64_t>(a.seed);
-  options.threads = a.threads;
-  options.steps = a.steps;
-  options.outputs = a.outputs;
-  if (a.paths < 0 || (a.samples > 0 && a.paths > a.samples))
-    throw InputError("--paths must be between 0 and --samples (" + std::to_string(a.samples) + ")");
-  options.paths = a.samples > 0 ? a.paths : 0;
-  validate(options);
-  options.samples = a.samples;
-  return options;
-}
-
 struct SolveArgs {
-  std::string config, method = "direct", scheme, init, out;
-  int nodes = 0, max_iter = 3000, print_level = 0, arcs = 1, threads = 1;
-  double max_wall = 600.0, tol = 1e-8;
-  bool lbfgs = false, no_scaling = false, relaxed = false, fd_hessian = false;
-  int chattering_pieces = 8, lbfgs_history = 6;
-  std::vector<std::string> overrides, ipopt_options;
+  std::string config, out;
+  SolveArguments solve;
+  std::vector<std::string> overrides;
 };
-
-// Flags to options, every flag validated before anything runs.
-SolveOptions solve_options(const SolveArgs& a, const Config& config) {
-  SolveOptions o;
-  const auto method = method_from_name(a.method);
-  if (!method)
-    throw InputError("--method '" + a.method + "' is not available (available: " + kMethodNames +
-                     ")");
-  o.method = *method;
-  const bool shooting = o.method != Method::direct;
-  // Shooting integrates every interval with sensitivities: 40 intervals unless asked.
-  // The indirect method without --init starts from a collocation on 41 nodes.
-  o.direct.nodes = a.nodes > 0 ? a.nodes
-                   : shooting  ? 41
-                               : static_cast<int>(config.integer("nodes"));
-  o.direct.scheme = collocation_scheme(config, a.scheme);
-  if (a.threads < 1) throw InputError("--threads must be at least 1");
-  o.direct.threads = a.threads;
-  if (a.max_iter < 0 || !(a.max_wall > 0) || !(a.tol > 0))
-    throw InputError("--max-iter, --max-wall and --tol must be positive");
-  IpoptOptions& ipopt = o.direct.ipopt;
-  ipopt.max_iter = a.max_iter;
-  ipopt.max_wall_s = a.max_wall;
-  ipopt.tol = a.tol;
-  ipopt.exact_hessian = !a.lbfgs;
-  if (a.lbfgs_history < 1) throw InputError("--lbfgs-history must be at least 1");
-  o.difference_hessian = a.fd_hessian;
-  ipopt.lbfgs_history = a.lbfgs_history;
-  ipopt.user_scaling = !a.no_scaling;
-  ipopt.print_level = a.print_level;
-  ipopt.extra = a.ipopt_options;
-  o.indirect.shooting.arcs = a.arcs;
-  o.indirect.shooting.threads = a.threads;
-  o.indirect.newton.max_wall_s = a.max_wall;
-  o.relaxed = a.relaxed;
-  o.chattering_pieces = a.chattering_pieces;
-  // The relaxed solve holds the control on each interval unless --scheme says otherwise
-  // (which validate refuses).
-  if (a.relaxed && a.scheme.empty()) o.direct.scheme = Scheme::trapezoidal_hold;
-  validate(o);  // before --init is read or anything is written
-  return o;
-}
-
-// --init as a start: the direct methods' guess, and for the indirect method
-// the file's costate (refused without one).
-SolveStart solve_start(const SolveArgs& a, const ProblemInstance& problem, Method method) {
-  SolveStart start;
-  if (a.init.empty()) return start;
-  const StoredSolution stored = read_solution(a.init);
-  start.guess = start_guess(stored, problem.entry.name, *problem.ocp, a.init);
-  if (method == Method::indirect) {
-    if (stored.costate0.size() != problem.ocp->nz())
-      throw InputError(a.init + ": no costate0 to start the indirect method from");
-    start.indirect = indirect_guess(stored, start.guess->u, a.init, a.arcs);
-    start.origin = a.init;
-  }
-  return start;
-}
 
 // What `solve` prints: the solver's report, the cost split and, when it did
 // not converge, where the diagnostics are.
@@ -217,51 +133,48 @@ Action add_solve_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("solve", "solve the SL optimal control problem");
   cmd->add_option("config", a->config, "built-in problem name or TOML file")->required();
   cmd->add_option(
-      "--method", a->method,
+      "--method", a->solve.method,
       "direct (collocation) | indirect (Pontryagin shooting, KINSOL) | multiple-shooting "
       "(CVODES + IPOPT) | single-shooting (CVODES + NLopt SLSQP)");
-  cmd->add_option("--nodes", a->nodes,
+  cmd->add_option("--nodes", a->solve.nodes,
                   "grid nodes (default: the config's `nodes`; 41 for shooting)");
   cmd->add_option(
-      "--scheme", a->scheme,
+      "--scheme", a->solve.scheme,
       std::string(kSchemeNames) + " (default: the config's `scheme`, else trapezoidal)");
-  cmd->add_option("--arcs", a->arcs, "indirect: shooting arcs K (1: single shooting)");
-  cmd->add_option("--init", a->init, "start from a solution.json");
-  cmd->add_option("--max-iter", a->max_iter, "NLP iteration limit");
-  cmd->add_option("--max-wall", a->max_wall, "NLP time limit in seconds");
-  cmd->add_option("--threads", a->threads,
+  cmd->add_option("--arcs", a->solve.arcs, "indirect: shooting arcs K (1: single shooting)");
+  cmd->add_option("--init", a->solve.init, "start from a solution.json");
+  cmd->add_option("--max-iter", a->solve.max_iter, "NLP iteration limit");
+  cmd->add_option("--max-wall", a->solve.max_wall, "NLP time limit in seconds");
+  cmd->add_option("--threads", a->solve.threads,
                   "collocation: threads evaluating the NLP; multiple shooting: threads "
                   "integrating the intervals; indirect: threads integrating the arcs (the "
                   "same numbers for any count)");
-  cmd->add_option("--tol", a->tol, "NLP tolerance");
-  cmd->add_flag("--lbfgs", a->lbfgs,
+  cmd->add_option("--tol", a->solve.tol, "NLP tolerance");
+  cmd->add_flag("--lbfgs", a->solve.lbfgs,
                 "L-BFGS Hessian approximation instead of the exact AD Hessian");
-  cmd->add_flag("--fd-hessian", a->fd_hessian,
+  cmd->add_flag("--fd-hessian", a->solve.fd_hessian,
                 "multiple shooting: the Lagrangian Hessian by forward differences of the exact "
                 "sensitivity gradient instead of L-BFGS (one sensitivity integration per "
                 "variable of an interval per iteration)");
-  cmd->add_option("--lbfgs-history", a->lbfgs_history,
+  cmd->add_option("--lbfgs-history", a->solve.lbfgs_history,
                   "L-BFGS (--lbfgs, and always for multiple shooting): correction pairs kept");
-  cmd->add_flag("--no-scaling", a->no_scaling, "IPOPT's gradient-based scaling instead of ours");
-  cmd->add_option("--print-level", a->print_level, "IPOPT print level (0-12)");
-  cmd->add_option("--ipopt-option", a->ipopt_options,
+  cmd->add_flag("--no-scaling", a->solve.no_scaling,
+                "IPOPT's gradient-based scaling instead of ours");
+  cmd->add_option("--print-level", a->solve.print_level, "IPOPT print level (0-12)");
+  cmd->add_option("--ipopt-option", a->solve.ipopt_options,
                   "a further IPOPT option, name=value (repeatable; applied last)");
-  cmd->add_flag("--relaxed", a->relaxed,
+  cmd->add_flag("--relaxed", a->solve.relaxed,
                 "direct: the relaxed problem, controls (u_a, u_b, alpha) with the weighted "
                 "dynamics of chattering between them (a diagnostic: --init takes an original "
                 "solution)");
-  cmd->add_option("--chattering-pieces", a->chattering_pieces,
+  cmd->add_option("--chattering-pieces", a->solve.chattering_pieces,
                   "--relaxed: blocks per interval of the chattering control that checks the "
                   "relaxed solution on the original problem");
   cmd->add_option("--set", a->overrides, "override a config key: key=value");
   cmd->add_option("--out", a->out, "output directory")->required();
   return [a] {
     ProblemInstance problem = load_problem(a->config, a->overrides);
-    // solution.json's config records the grid actually used.
-    if (a->nodes > 0) problem.config.apply_override("nodes=" + std::to_string(a->nodes));
-    const SolveOptions options = solve_options(*a, problem.config);
-    const SolveStart start = solve_start(*a, problem, options.method);
-    const Solution solution = solve(problem.ocp, options, start);
+    const Solution solution = solve_with_arguments(problem, a->solve);
     const std::filesystem::path dir(a->out);
     write_solution_files(dir, problem, solution);
     report_solve(solution, dir);

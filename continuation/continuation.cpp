@@ -375,6 +375,7 @@ ContinuationResult continue_solution(const OcpAt& ocp_at, const PathPoint& start
 
   auto reached = [&](double tau) { return direction * (tau_to - tau) <= 1e-12 * (1 + span); };
   while (!reached(current.tau)) {
+    if (stop_requested(o.stop)) throw Interrupted("the continuation was interrupted");
     if (index - first_step_index >= o.max_steps) {
       result.reason = "the step limit (" + std::to_string(o.max_steps) + ") was reached at " +
                       number(current.value);

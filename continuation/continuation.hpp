@@ -60,6 +60,9 @@ struct ContinuationOptions {
   IndirectOptions indirect;
   DirectOptions direct;
   double max_wall_s = 3600.0;
+  // Checked before every step (and handed to the correctors by the caller,
+  // in indirect.newton and direct.ipopt): once set, Interrupted.
+  StopFlag stop = nullptr;
 };
 
 // One accepted solution of the path.

@@ -23,8 +23,8 @@ using Ipopt::Number;
 
 class Adapter final : public Ipopt::TNLP {
  public:
-  Adapter(NlpProblem& p, NlpResult& out, double& eval_s, const NlpPoint* warm)
-      : p_(p), out_(out), eval_s_(eval_s), warm_(warm) {}
+  Adapter(NlpProblem& p, NlpResult& out, double& eval_s, const NlpPoint* warm, StopFlag stop)
+      : p_(p), out_(out), eval_s_(eval_s), warm_(warm), stop_(stop) {}
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac, Index& nnz_h,
                     IndexStyleEnum& style) override {
@@ -109,6 +109,12 @@ class Adapter final : public Ipopt::TNLP {
     p_.hessian_values(x, sigma, lambda, values);
     return finite(values, nele);
   }
+  // false: IPOPT returns User_Requested_Stop, turned into Interrupted below.
+  bool intermediate_callback(Ipopt::AlgorithmMode, Index, Number, Number, Number, Number, Number,
+                             Number, Number, Number, Index, const Ipopt::IpoptData*,
+                             Ipopt::IpoptCalculatedQuantities*) override {
+    return !stop_requested(stop_);
+  }
   void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number* z_L,
                          const Number* z_U, Index m, const Number* g, const Number* lambda,
                          Number obj, const Ipopt::IpoptData* ip_data,
@@ -143,6 +149,7 @@ class Adapter final : public Ipopt::TNLP {
   NlpResult& out_;
   double& eval_s_;
   const NlpPoint* warm_;
+  StopFlag stop_;
 };
 
 std::string status_name(Ipopt::ApplicationReturnStatus s) {
@@ -233,7 +240,7 @@ NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
       w && w->x.size() == problem.num_variables() && w->z_lower.size() == w->x.size() &&
       w->z_upper.size() == w->x.size() && w->lambda.size() == problem.num_constraints())
     warm = &*w;
-  Ipopt::SmartPtr<Ipopt::TNLP> tnlp = new Adapter(problem, result, eval_s, warm);
+  Ipopt::SmartPtr<Ipopt::TNLP> tnlp = new Adapter(problem, result, eval_s, warm, options.stop);
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   auto opt = app->Options();
   opt->SetIntegerValue("print_level", options.print_level);
@@ -269,6 +276,8 @@ NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
   if (app->Initialize("") != Ipopt::Solve_Succeeded)
     throw SolverError("IPOPT failed to initialise");
   const Ipopt::ApplicationReturnStatus status = app->OptimizeTNLP(tnlp);
+  if (status == Ipopt::User_Requested_Stop && stop_requested(options.stop))
+    throw Interrupted("IPOPT interrupted");
   result.summary.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
   result.summary.function_eval_s = eval_s;
   result.summary.termination = status_name(status);

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "core/errors.hpp"
 #include "solution/solution.hpp"
 
 namespace statlin {
@@ -73,6 +74,8 @@ struct IpoptOptions {
   // (integer, number, string) is IPOPT's registered one; an unknown name or a
   // value of the wrong type is an InputError naming it.
   std::vector<std::string> extra;
+  // Checked at every iteration: once set, the solve throws Interrupted.
+  StopFlag stop = nullptr;
 };
 
 struct NlpResult {

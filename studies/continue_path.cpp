@@ -177,6 +177,9 @@ ContinuationOptions continuation_options(const ContinuePathOptions& a, const Con
   o.direct.nodes = a.nodes > 0 ? a.nodes : static_cast<int>(base.integer("nodes"));
   if (o.direct.nodes < 3) throw InputError("--nodes must be at least 3");
   o.direct.scheme = collocation_scheme(base, a.scheme);
+  o.stop = a.stop;
+  o.indirect.newton.stop = a.stop;
+  o.direct.ipopt.stop = a.stop;
   return o;
 }
 
@@ -188,6 +191,7 @@ MonteCarloOptions monte_carlo_options(const ContinuePathOptions& a) {
     mco.samples = a.mc_samples;
     mco.seed = static_cast<std::uint64_t>(a.mc_seed);
     mco.threads = a.mc_threads;
+    mco.stop = a.stop;
     validate(mco);
   }
   return mco;

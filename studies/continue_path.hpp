@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "continuation/continuation.hpp"
+#include "core/errors.hpp"
 #include "io/csv.hpp"
 #include "ocp/ocp.hpp"
 
@@ -33,6 +34,10 @@ struct ContinuePathOptions {
   int mc_threads = 1;
   std::vector<std::string> overrides;
   int threads = 1;  // indirect: shooting arcs at once
+  // Checked before every step, inside every corrector and Monte Carlo: once
+  // set, continue_path throws Interrupted (the files of the accepted steps
+  // stay, each complete, and the path resumes from them).
+  StopFlag stop = nullptr;
 };
 
 // continuation.json's "arguments" (without `out` and `resume`: a resumed run

@@ -1,6 +1,7 @@
 #pragma once
 // Typed errors inside the library; the CLI turns them into a one-line message
 // and an exit code (InputError -> 2, SolverError -> 1).
+#include <atomic>
 #include <stdexcept>
 #include <string>
 
@@ -15,5 +16,21 @@ struct InputError : std::runtime_error {
 struct SolverError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+// The caller asked a long computation to stop (its options' `stop` flag was
+// set, e.g. by a Ctrl-C handler of the Python module): nothing is returned and
+// nothing was written. Not a SolverError, so that no method takes it for a
+// failed iterate and tries again.
+struct Interrupted : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// A stop flag of a long loop's options: null (the default) never stops. The
+// caller owns the flag and may set it from another thread or a signal handler
+// (a lock-free atomic).
+using StopFlag = const std::atomic<bool>*;
+inline bool stop_requested(StopFlag stop) {
+  return stop != nullptr && stop->load(std::memory_order_relaxed);
+}
 
 }  // namespace statlin

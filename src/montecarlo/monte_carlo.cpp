@@ -257,6 +257,7 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
     MomentAccumulator& acc = block_results[blk]->moments;
     const long first = blk * block_size, last = std::min(N, first + block_size);
     for (long i = first; i < last; ++i) {
+      if (stop_requested(options.stop)) throw Interrupted("the Monte Carlo was interrupted");
       SampleStream rng(options.seed, static_cast<std::uint64_t>(i));
       for (int j = 0; j < nx; ++j) s.xi0(j) = rng.normal();
       s.x = m0 + L * s.xi0;

@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/errors.hpp"
 #include "integrators/control_law.hpp"
 #include "integrators/cvodes_integrator.hpp"
 #include "ocp/ocp.hpp"
@@ -32,6 +33,7 @@ struct MonteCarloOptions {
   int steps = 10000;  // Euler–Maruyama steps on [0, tf]
   int outputs = 201;  // moment snapshots, uniform in t (steps must be a multiple of outputs - 1)
   long paths = 0;     // record the full state of samples 0 .. paths-1 at every snapshot
+  StopFlag stop = nullptr;  // checked before every sample: once set, Interrupted
 };
 
 struct MonteCarloResult {

@@ -41,6 +41,7 @@ struct SolveState {
   Eigen::MatrixXd spare_J;
   std::exception_ptr fatal;
   bool timed_out = false;
+  StopFlag stop = nullptr;
   std::string kinsol_message;
 
   double scaled_norm(const Eigen::VectorXd& f) const {
@@ -108,6 +109,10 @@ struct SolveState {
 
 template <class Body>
 int guarded(SolveState& s, Body body) {
+  if (stop_requested(s.stop)) {
+    s.fatal = std::make_exception_ptr(Interrupted("the Newton solve was interrupted"));
+    return -1;
+  }
   if (Clock::now() > s.deadline) {
     s.timed_out = true;
     return -1;
@@ -198,6 +203,10 @@ struct NloptData {
 double nlopt_objective(unsigned n, const double* xi, double* grad, void* data) {
   auto& d = *static_cast<NloptData*>(data);
   SolveState& s = *d.state;
+  if (stop_requested(s.stop)) {
+    s.fatal = std::make_exception_ptr(Interrupted("the Newton solve was interrupted"));
+    throw nlopt::forced_stop();
+  }
   if (Clock::now() > s.deadline) {
     s.timed_out = true;
     throw nlopt::forced_stop();
@@ -254,6 +263,7 @@ NewtonResult solve_nonlinear_system(NonlinearSystem& system, const Eigen::Vector
   SolveState s;
   s.system = &system;
   s.jacobian_with_residual = options.jacobian_with_every_residual;
+  s.stop = options.stop;
   s.n = n;
   s.summary = &summary;
   s.start = Clock::now();

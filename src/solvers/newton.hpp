@@ -10,8 +10,10 @@
 // The driver works on any square NonlinearSystem, so the continuation driver
 // and tests can use it on other systems than a ShootingFunction.
 #include <Eigen/Dense>
+
 #include <string>
 #include <vector>
+#include "core/errors.hpp"
 
 namespace statlin {
 
@@ -53,6 +55,8 @@ struct NewtonOptions {
   // little more than the residual (the shooting of Problem 7, whose search
   // for maxima of H dominates both: 1.2x), not where it costs 10x (Problem 5).
   bool jacobian_with_every_residual = false;
+  // Checked at every residual evaluation: once set, the solve throws Interrupted.
+  StopFlag stop = nullptr;
 };
 
 // Ceres-style record of a solve.

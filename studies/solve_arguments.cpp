@@ -1,0 +1,93 @@
+#include "studies/solve_arguments.hpp"
+
+#include "io/solution_file.hpp"
+#include "studies/solution_files.hpp"
+
+namespace statlin {
+
+SolveOptions solve_options(const SolveArguments& a, const Config& config, StopFlag stop) {
+  SolveOptions o;
+  const auto method = method_from_name(a.method);
+  if (!method)
+    throw InputError("--method '" + a.method + "' is not available (available: " + kMethodNames +
+                     ")");
+  o.method = *method;
+  const bool shooting = o.method != Method::direct;
+  // Shooting integrates every interval with sensitivities: 40 intervals unless asked.
+  // The indirect method without --init starts from a collocation on 41 nodes.
+  o.direct.nodes = a.nodes > 0 ? a.nodes
+                   : shooting  ? 41
+                               : static_cast<int>(config.integer("nodes"));
+  o.direct.scheme = collocation_scheme(config, a.scheme);
+  if (a.threads < 1) throw InputError("--threads must be at least 1");
+  o.direct.threads = a.threads;
+  if (a.max_iter < 0 || !(a.max_wall > 0) || !(a.tol > 0))
+    throw InputError("--max-iter, --max-wall and --tol must be positive");
+  IpoptOptions& ipopt = o.direct.ipopt;
+  ipopt.max_iter = a.max_iter;
+  ipopt.max_wall_s = a.max_wall;
+  ipopt.tol = a.tol;
+  ipopt.exact_hessian = !a.lbfgs;
+  if (a.lbfgs_history < 1) throw InputError("--lbfgs-history must be at least 1");
+  o.difference_hessian = a.fd_hessian;
+  ipopt.lbfgs_history = a.lbfgs_history;
+  ipopt.user_scaling = !a.no_scaling;
+  ipopt.print_level = a.print_level;
+  ipopt.extra = a.ipopt_options;
+  ipopt.stop = stop;
+  o.indirect.shooting.arcs = a.arcs;
+  o.indirect.shooting.threads = a.threads;
+  o.indirect.newton.max_wall_s = a.max_wall;
+  o.indirect.newton.stop = stop;
+  o.relaxed = a.relaxed;
+  o.chattering_pieces = a.chattering_pieces;
+  // The relaxed solve holds the control on each interval unless --scheme says otherwise
+  // (which validate refuses).
+  if (a.relaxed && a.scheme.empty()) o.direct.scheme = Scheme::trapezoidal_hold;
+  validate(o);  // before --init is read or anything is written
+  return o;
+}
+
+SolveStart solve_start(const SolveArguments& a, const ProblemInstance& problem, Method method) {
+  SolveStart start;
+  if (a.init.empty()) return start;
+  const StoredSolution stored = read_solution(a.init);
+  start.guess = start_guess(stored, problem.entry.name, *problem.ocp, a.init);
+  if (method == Method::indirect) {
+    if (stored.costate0.size() != problem.ocp->nz())
+      throw InputError(a.init + ": no costate0 to start the indirect method from");
+    start.indirect = indirect_guess(stored, start.guess->u, a.init, a.arcs);
+    start.origin = a.init;
+  }
+  return start;
+}
+
+Solution solve_with_arguments(ProblemInstance& problem, const SolveArguments& arguments,
+                              StopFlag stop) {
+  // solution.json's config records the grid actually used.
+  if (arguments.nodes > 0)
+    problem.config.apply_override("nodes=" + std::to_string(arguments.nodes));
+  const SolveOptions options = solve_options(arguments, problem.config, stop);
+  const SolveStart start = solve_start(arguments, problem, options.method);
+  return solve(problem.ocp, options, start);
+}
+
+MonteCarloOptions monte_carlo_options(const MonteCarloArguments& a, StopFlag stop) {
+  if (a.samples < 0) throw InputError("--samples must not be negative");
+  if (a.seed < 0) throw InputError("--seed must not be negative");
+  MonteCarloOptions options;
+  options.samples = a.samples == 0 ? 2 : a.samples;  // validate the rest even without sampling
+  options.seed = static_cast<std::uint64_t>(a.seed);
+  options.threads = a.threads;
+  options.steps = a.steps;
+  options.outputs = a.outputs;
+  if (a.paths < 0 || (a.samples > 0 && a.paths > a.samples))
+    throw InputError("--paths must be between 0 and --samples (" + std::to_string(a.samples) + ")");
+  options.paths = a.samples > 0 ? a.paths : 0;
+  validate(options);
+  options.samples = a.samples;
+  options.stop = stop;
+  return options;
+}
+
+}  // namespace statlin

@@ -1,0 +1,56 @@
+#pragma once
+// The arguments of `statlin solve` and `statlin mc` as values, and what they
+// mean: the command line fills them from its flags, the Python module from
+// its keyword arguments, and both go through the same checks, with the same
+// messages (each names the flag: "--max-iter, --max-wall and --tol must be
+// positive").
+#include <string>
+#include <vector>
+
+#include "config/config.hpp"
+#include "core/errors.hpp"
+#include "montecarlo/monte_carlo.hpp"
+#include "problems/registry.hpp"
+#include "studies/solve.hpp"
+
+namespace statlin {
+
+struct SolveArguments {
+  std::string method = "direct", scheme, init;
+  int nodes = 0, max_iter = 3000, print_level = 0, arcs = 1, threads = 1;
+  double max_wall = 600.0, tol = 1e-8;
+  bool lbfgs = false, no_scaling = false, relaxed = false, fd_hessian = false;
+  int chattering_pieces = 8, lbfgs_history = 6;
+  std::vector<std::string> ipopt_options;
+};
+
+// The options, every argument validated (InputError naming the flag) before
+// anything runs; `stop` goes to every long loop.
+SolveOptions solve_options(const SolveArguments& arguments, const Config& config,
+                           StopFlag stop = nullptr);
+
+// --init as a start: the direct methods' guess, and for the indirect method
+// the file's costate (InputError without one).
+SolveStart solve_start(const SolveArguments& arguments, const ProblemInstance& problem,
+                       Method method);
+
+// `statlin solve` between reading the config and writing the files: the
+// config records the grid actually used (`nodes`), then the options, the
+// start and solve().
+Solution solve_with_arguments(ProblemInstance& problem, const SolveArguments& arguments,
+                              StopFlag stop = nullptr);
+
+// The Monte Carlo arguments shared by `simulate` and `mc`.
+struct MonteCarloArguments {
+  long samples = 0;
+  long long seed = 1;  // signed, so that a negative seed is an error rather than a wrap-around
+  int threads = 1, steps = 10000, outputs = 201;
+  long paths = 0;  // `mc --paths`: samples whose paths go to samples.csv
+};
+
+// Validated before anything is computed or written; `samples` = 0 means no
+// Monte Carlo.
+MonteCarloOptions monte_carlo_options(const MonteCarloArguments& arguments,
+                                      StopFlag stop = nullptr);
+
+}  // namespace statlin
