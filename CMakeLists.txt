@@ -33,6 +33,7 @@ set(STATLIN_INSTALL_CONFIGDIR ${CMAKE_INSTALL_DATADIR}/statlin/configs)
 
 option(STATLIN_BUILD_TESTS "Build the unit tests" ON)
 option(STATLIN_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(STATLIN_BUILD_PYTHON "Build the Python module (python/)" ON)
 
 # ---- dependencies (all Debian 12 packages; scripts/install-deps.sh) ----------
 # The libraries' own (also read by an installed statlin's package config), then
@@ -145,6 +146,7 @@ add_library(statlin_studies
   studies/solve.cpp
   studies/compare.cpp
   studies/solution_files.cpp
+  studies/solve_arguments.cpp
   studies/simulate.cpp
   studies/continue_path.cpp
 )
@@ -199,6 +201,9 @@ install(FILES ${CMAKE_BINARY_DIR}/generated/statlinConfig.cmake
 if(STATLIN_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(STATLIN_BUILD_PYTHON)
+  add_subdirectory(python)
 endif()
 if(STATLIN_BUILD_BENCHMARKS)
   add_subdirectory(bench)
