@@ -263,9 +263,12 @@ class Solution:
         if self._handle is not None:
             self._handle.write(dir)
         else:
-            os.makedirs(dir, exist_ok=True)
-            for name, text in self._files.items():
-                _write_atomically(os.path.join(dir, name), text)
+            try:
+                os.makedirs(dir, exist_ok=True)
+                for name, text in self._files.items():
+                    _write_atomically(os.path.join(dir, name), text)
+            except OSError as e:
+                raise ValueError(f"{dir}: cannot write ({e.strerror})") from None
         self._file = _FileMark(os.path.join(dir, "solution.json"))
         return self._file.path
 

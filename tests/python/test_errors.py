@@ -175,3 +175,15 @@ def test_bad_continuation_arguments_are_value_errors(tmp_path):
         statlin.continue_path(LO, "sigma_scale", 1.0, 2.0, method="bogus", out=tmp_path / "p")
     with pytest.raises(ValueError, match="omega"):
         statlin.continue_path(LO, "omega", 1.0, 2.0, out=tmp_path / "q")
+
+
+def test_an_unwritable_directory_is_a_value_error(tmp_path, solution):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    with pytest.raises(ValueError, match="cannot"):
+        solution.save(blocker / "sub")
+    solution.save(tmp_path / "ok")
+    with pytest.raises(ValueError, match="cannot"):
+        statlin.load(tmp_path / "ok").save(blocker / "sub")
+    with pytest.raises(ValueError):
+        solution.save(None)

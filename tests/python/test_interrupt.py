@@ -62,7 +62,7 @@ def test_ctrl_c_interrupts_a_monte_carlo_and_nothing_is_written(tmp_path):
     interrupt_after(0.5)
     t0 = time.monotonic()
     with pytest.raises(KeyboardInterrupt):
-        statlin.monte_carlo(solution, samples=10**8, threads=2)
+        statlin.monte_carlo(solution, samples=10**6, threads=2)  # minutes
     assert time.monotonic() - t0 < 10
     assert sorted(os.listdir(tmp_path)) == before
     assert python_has_its_handler_back()
