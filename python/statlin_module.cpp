@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "core/errors.hpp"
+#include "core/version.hpp"
 #include "io/control_file.hpp"
 #include "io/solution_file.hpp"
 #include "problems/registry.hpp"
@@ -374,6 +375,7 @@ PYBIND11_MODULE(_statlin, m) {
   using namespace statlin;
   using namespace statlin::python;
   m.doc() = "statlin's C++ binding; use the package `statlin`";
+  m.attr("version") = kVersion;
 
   static py::exception<SolverError> solver_error(m, "SolverError", PyExc_RuntimeError);
   py::register_exception_translator([](std::exception_ptr p) {

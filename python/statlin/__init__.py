@@ -10,6 +10,7 @@ The API is documented in docs/python.md. Bad input raises ValueError with the
 message the command line prints; a solve that does not converge raises
 ConvergenceError carrying its last iterate; Ctrl-C raises KeyboardInterrupt.
 """
+from ._statlin import version as __version__
 from ._api import (
     Config,
     ConvergenceError,
@@ -29,6 +30,7 @@ from ._api import (
 )
 
 __all__ = [
+    "__version__",
     "Config",
     "ConvergenceError",
     "MonteCarlo",

@@ -1,11 +1,18 @@
 """statlin.problems(), statlin.config(): the mapping, overrides with the
 command line's semantics and messages, and bad input as ValueError."""
 import math
+import os
 
 import numpy as np
 import pytest
 
 import statlin
+from conftest import SOURCE_DIR
+
+
+def test_the_version_is_the_projects():
+    cmake = open(os.path.join(SOURCE_DIR, "CMakeLists.txt")).read()
+    assert f"project(statlin VERSION {statlin.__version__} " in cmake
 
 
 def test_problems_lists_the_built_in_problems():
