@@ -551,7 +551,8 @@ class Path:
     """A continuation path: `table` (path.csv's columns as arrays, one entry
     per attempted step), `solutions` (the accepted steps' Solutions, in
     order, with their step numbers in `steps`), completed, reason, events,
-    accepted, rejected, and `dir` (None when it was a temporary directory)."""
+    accepted, rejected, and `dir` (None when it was a temporary directory).
+    It unpacks as `table, solutions`."""
 
     def __init__(self, summary, table, steps, solutions, dir):
         self.completed = bool(summary["completed"])
@@ -564,6 +565,10 @@ class Path:
         self.steps = steps
         self.solutions = solutions
         self.dir = dir
+
+    def __iter__(self):
+        """table, solutions = statlin.continue_path(...)"""
+        return iter((self.table, self.solutions))
 
     def __repr__(self):
         return (f"statlin.Path({self.accepted} steps accepted, {self.rejected} rejected, "

@@ -36,6 +36,8 @@ def test_without_out_the_directory_is_temporary(tmp_path):
     before = set(os.listdir(tempfile.gettempdir()))
     path = statlin.continue_path("linear_oscillator", "sigma_scale", 1.0, 1.5, **ARGS)
     assert path.dir is None and path.completed and len(path.solutions) == path.accepted + 1
+    table, solutions = path
+    assert table is path.table and solutions is path.solutions
     assert set(os.listdir(tempfile.gettempdir())) <= before
     # Its solutions outlive the directory.
     path.solutions[-1].save(tmp_path / "last")
