@@ -26,7 +26,7 @@ demo: build
 # Every table and figure of the paper into paper/out/; its report, table and three
 # figures copied to paper/results/ (the committed copy).
 paper: build
-	/usr/bin/python3 paper/make_paper.py --results paper/results
+	STATLIN_BIN=$(STATLIN) STATLIN_PYTHONPATH=$(BUILD)/python /usr/bin/python3 paper/make_paper.py --results paper/results
 
 bench: build
 	./scripts/run-benchmarks.sh $(BUILD)

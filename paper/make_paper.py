@@ -4,7 +4,8 @@
     /usr/bin/python3 paper/make_paper.py [--out paper/out] [--reduced] [--jobs 2]
                                          [--results paper/results]
 
-Runs build/bin/statlin (or $STATLIN_BIN) only; writes into OUT:
+Drives statlin through its Python module (build/python, or $STATLIN_PYTHONPATH) and
+runs build/bin/statlin (or $STATLIN_BIN) for `pmp` and `accessibility`; writes into OUT:
   table.md, table.csv      per problem and method: tf, final mass, cost split, final std
                            from the SL and from Monte Carlo (1000 samples as the paper, and
                            1e5 for the table) with 95% half-widths, iterations; the paper's
@@ -38,14 +39,15 @@ import shutil
 import subprocess
 import time
 
-from study_io import (Parts, fail, fill, load, number, numbers, paper_values, read_template,
-                      run_statlin)
+from study_io import (Parts, fail, fill, import_statlin, load, log_call, number, numbers,
+                      paper_values, read_template, run_statlin, solve_into)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.environ.get("STATLIN_BIN", os.path.join(ROOT, "build", "bin", "statlin"))
 PY = "/usr/bin/python3"
 HERE = os.path.dirname(os.path.abspath(__file__))
 
+statlin = import_statlin()
 PAPER = paper_values()
 PART = Parts("parts.md")
 PROBLEMS = [  # (key, built-in problem, whose paper values the key's rows are compared with)
@@ -124,27 +126,23 @@ def escape_round(d, s, start, solve, suffix):
     """One round from the paper-grid solution in `start`: relaxed, classical coarse, fine."""
     n0 = s["coarse_nodes"]
     r = {"start": start}
-    relaxed = solve("direct", ["--nodes", n0, "--relaxed", "--set", "gain_max=0.05", "--init",
-                               os.path.join(d, start, "solution.json")], "relaxed-coarse" + suffix)
-    if not (relaxed and relaxed["converged"]):
+    relaxed = solve("direct", "relaxed-coarse" + suffix, nodes=n0, relaxed=True,
+                    init=os.path.join(d, start), overrides=["gain_max=0.05"])
+    if not (relaxed and relaxed.converged):
         return r, None
-    check = relaxed.get("chattering", {})
-    r.update(relaxed_cost=relaxed["cost"]["total"],
+    check = load(os.path.join(d, "relaxed-coarse" + suffix, "solution.json")).get("chattering", {})
+    r.update(relaxed_cost=relaxed.cost["total"],
              chattering_cost=check.get("cost", {}).get("total"),
              chattering_miss=check.get("target_miss"),
              mixed_intervals=check.get("mixed_intervals", "-"))
-    again = solve("direct", ["--nodes", n0, "--init",
-                             os.path.join(d, "relaxed-coarse" + suffix, "solution.json")],
-                  "escape-coarse" + suffix)
-    if not (again and again["converged"]):
+    again = solve("direct", "escape-coarse" + suffix, nodes=n0, init=relaxed)
+    if not (again and again.converged):
         return r, None
-    r["coarse_cost"] = again["cost"]["total"]
-    fine = solve("direct", ["--nodes", s["nodes"], "--init",
-                            os.path.join(d, "escape-coarse" + suffix, "solution.json")],
-                 "escape" + suffix)
-    if not (fine and fine["converged"]):
+    r["coarse_cost"] = again.cost["total"]
+    fine = solve("direct", "escape" + suffix, nodes=s["nodes"], init=again)
+    if not (fine and fine.converged):
         return r, None
-    r.update(escape_cost=fine["cost"]["total"], escape_tf=fine["tf"])
+    r.update(escape_cost=fine.cost["total"], escape_tf=fine.tf)
     return r, fine
 
 
@@ -164,16 +162,16 @@ ESCAPE_ROUNDS = 3
 
 
 def relaxation_escape(key, d, s, direct, solve):
-    record = {"default_cost": direct["cost"]["total"], "default_tf": direct["tf"],
+    record = {"default_cost": direct.cost["total"], "default_tf": direct.tf,
               "kept": "default", "kept_coarse": "direct-coarse", "rounds": []}
     best, best_dir = direct, "direct"
     for i in range(1, ESCAPE_ROUNDS + 1):
         suffix = "" if i == 1 else "-%d" % i
         r, fine = escape_round(d, s, best_dir, solve, suffix)
         record["rounds"].append(r)
-        if fine is None or fine["cost"]["total"] >= best["cost"]["total"]:
+        if fine is None or fine.cost["total"] >= best.cost["total"]:
             break
-        gain = (best["cost"]["total"] - fine["cost"]["total"]) / abs(best["cost"]["total"])
+        gain = (best.cost["total"] - fine.cost["total"]) / abs(best.cost["total"])
         best, best_dir = fine, "escape" + suffix
         record.update(kept=best_dir, kept_coarse="escape-coarse" + suffix)
         if gain < 1e-4:
@@ -182,7 +180,7 @@ def relaxation_escape(key, d, s, direct, solve):
     record.update({k: v for k, v in record["rounds"][0].items() if k != "start"})
     if best is not direct:
         keep_as_direct(d, best_dir, "direct-default")
-        record["kept_cost"], record["kept_tf"] = best["cost"]["total"], best["tf"]
+        record["kept_cost"], record["kept_tf"] = best.cost["total"], best.tf
     with open(os.path.join(d, "escape.json"), "w") as f:
         json.dump(record, f, indent=1)
     return best, record["kept_coarse"]
@@ -197,7 +195,7 @@ NEEDLE_ROUNDS = 2
 
 
 def needle_step(key, d, s, direct, solve, run_pmp):
-    record = {"start_cost": direct["cost"]["total"], "start_tf": direct["tf"], "rounds": []}
+    record = {"start_cost": direct.cost["total"], "start_tf": direct.tf, "rounds": []}
     best, best_dir = direct, "direct"
     for i in range(1, NEEDLE_ROUNDS + 1):
         suffix = "" if i == 1 else "-%d" % i
@@ -211,12 +209,12 @@ def needle_step(key, d, s, direct, solve, run_pmp):
         record["rounds"].append(r)
         if not replaced:
             break
-        sol = solve("direct", ["--nodes", s["nodes"], "--init", start], "needle" + suffix)
-        if not (sol and sol["converged"]):
+        sol = solve("direct", "needle" + suffix, nodes=s["nodes"], init=start)
+        if not (sol and sol.converged):
             break
-        r.update(cost=sol["cost"]["total"], tf=sol["tf"])
+        r.update(cost=sol.cost["total"], tf=sol.tf)
         # A return to the same minimum differs by rounding only: not a gain.
-        if sol["cost"]["total"] >= best["cost"]["total"] - 1e-7 * abs(best["cost"]["total"]):
+        if sol.cost["total"] >= best.cost["total"] - 1e-7 * abs(best.cost["total"]):
             break
         best, best_dir = sol, "needle" + suffix
     record["kept"] = best_dir
@@ -227,18 +225,37 @@ def needle_step(key, d, s, direct, solve, run_pmp):
     return best
 
 
+def monte_carlo_into(out_dir, log, solution, **options):
+    """statlin.monte_carlo of the solution file in `solution`, written into out_dir as
+    `statlin mc --out` writes it: (mc.json's content, or None when it failed; wall s)."""
+    call = "monte_carlo(%s, %s)" % (solution, ", ".join("%s=%r" % kv
+                                                        for kv in sorted(options.items())))
+    t0 = time.time()
+    try:
+        mc = statlin.monte_carlo(solution, **options)
+    except statlin.SolverError as e:
+        log_call(log, call, "failed: %s" % e, time.time() - t0)
+        return None, time.time() - t0
+    except ValueError as e:
+        fail("%s: bad input: %s" % (call, e))
+    mc.save(out_dir)
+    wall = time.time() - t0
+    log_call(log, call, "done", wall)
+    return mc.json, wall
+
+
 def problem_pipeline(key, problem, out, s, log):
     d = os.path.join(out, "runs", key)
     os.makedirs(d, exist_ok=True)
     rows, times = [], []
-    sets = [x for o in OVERRIDES.get(key, []) for x in ("--set", o)]
+    config = statlin.config(problem, OVERRIDES.get(key, []))
 
-    def solve(method, extra, sub):
-        code, wall = run(["solve", problem, "--method", method] + extra + sets +
-                         ["--out", os.path.join(d, sub)], log)
+    def solve(method, sub, overrides=(), **options):
+        """The Solution written into d/sub (None when the method failed before an iterate)."""
+        sol, wall = solve_into(statlin, os.path.join(d, sub), log, config.set(list(overrides)),
+                               method, **options)
         times.append((key, method, "solve", wall))
-        path = os.path.join(d, sub, "solution.json")
-        return load(path) if os.path.exists(path) else None
+        return sol
 
     def run_pmp(solution, sub, extra=()):
         code, wall = run(["pmp", solution, "--out", os.path.join(d, sub)] + list(extra), log)
@@ -249,13 +266,13 @@ def problem_pipeline(key, problem, out, s, log):
     # Cold at 150 nodes IPOPT found worse local minima of the feedback problems
     # (with node-wise controls, Problem 8: cost 7.48e4 after 2074 iterations,
     # 518 s; from 40 nodes: 4.79e4 after 136 iterations, 34 s in all).
-    coarse = []
+    coarse = {}
     if s["coarse_nodes"] and not key.startswith("open_loop"):
-        solve("direct", ["--nodes", s["coarse_nodes"]], "direct-coarse")
-        coarse = ["--init", os.path.join(d, "direct-coarse", "solution.json")]
-    direct = solve("direct", ["--nodes", s["nodes"]] + coarse, "direct")
+        solve("direct", "direct-coarse", nodes=s["coarse_nodes"])
+        coarse = dict(init=os.path.join(d, "direct-coarse"))
+    direct = solve("direct", "direct", nodes=s["nodes"], **coarse)
     kept_coarse = "direct-coarse"
-    if coarse and direct and direct["converged"]:
+    if coarse and direct and direct.converged:
         direct, kept_coarse = relaxation_escape(key, d, s, direct, solve)
         direct = needle_step(key, d, s, direct, solve, run_pmp)
     methods = [("direct", direct, "direct")]
@@ -263,55 +280,46 @@ def problem_pipeline(key, problem, out, s, log):
     # solution; on the feedback problems L-BFGS did not converge in 400 iterations,
     # so the difference Hessian, from the coarse classical solution on the same
     # grid of held controls (the intervals of multiple shooting).
-    init = ["--init", os.path.join(d, "direct", "solution.json")]
+    init = os.path.join(d, "direct")
     if key == "open_loop":
         methods.append(("multiple shooting", solve(
-            "multiple-shooting", ["--nodes", s["ms_intervals"] + 1, "--max-iter", 500] + init,
-            "ms"), "ms"))
+            "multiple-shooting", "ms", nodes=s["ms_intervals"] + 1, max_iter=500, init=init),
+            "ms"))
     elif coarse and s["coarse_nodes"] == s["ms_intervals"]:
         methods.append(("multiple shooting", solve(
-            "multiple-shooting", ["--nodes", s["ms_intervals"] + 1, "--fd-hessian", "--max-iter",
-                                  100, "--max-wall", s["ms_wall"], "--init",
-                                  os.path.join(d, kept_coarse, "solution.json")], "ms"), "ms"))
+            "multiple-shooting", "ms", nodes=s["ms_intervals"] + 1, fd_hessian=True, max_iter=100,
+            max_wall=s["ms_wall"], init=os.path.join(d, kept_coarse)), "ms"))
     if key.startswith("open_loop"):
-        methods.append(("indirect", solve("indirect", init + ["--max-wall", s["indirect_wall"]],
-                                          "indirect"), "indirect"))
+        methods.append(("indirect", solve("indirect", "indirect", init=init,
+                                          max_wall=s["indirect_wall"]), "indirect"))
     elif coarse:
         # From the minimum the needle step reaches, Problem 7 converges (about
         # 80 s); Problem 8 stops at a fold of the maximum it follows (docs/studies/p7-indirect.md).
-        methods.append(("indirect", solve("indirect", init + ["--arcs", 20, "--max-wall",
-                                                              s["feedback_indirect_wall"]],
-                                          "indirect"), "indirect"))
+        methods.append(("indirect", solve("indirect", "indirect", init=init, arcs=20,
+                                          max_wall=s["feedback_indirect_wall"]), "indirect"))
     for method, sol, sub in methods:
-        row = {"problem": key, "method": method, "converged": bool(sol and sol["converged"])}
+        row = {"problem": key, "method": method, "converged": bool(sol and sol.converged)}
         # A solve that did not converge is reported as such, without its last
         # iterate: not a result, and where a wall-time limit stops it varies.
         if sol is not None and not row["converged"]:
-            row["termination"] = sol["summary"]["termination"]
+            row["termination"] = sol.summary["termination"]
         elif sol is not None:
-            row.update(tf=sol["tf"], final_mass=sol["final_mean"][4],
-                       iterations=sol["iterations"], **{"cost_" + k: v
-                                                        for k, v in sol["cost"].items()})
+            row.update(tf=sol.tf, final_mass=sol.mean[-1][4], iterations=sol.summary["iterations"],
+                       **{"cost_" + k: v for k, v in sol.cost.items()})
             for i, x in enumerate(STATES):
-                row["sl_std_" + x] = sol["final_std"][i]
-            row["termination"] = sol["summary"]["termination"]
+                row["sl_std_" + x] = sol.std[-1][i]
+            row["termination"] = sol.summary["termination"]
         if row["converged"]:
             for label, n, paths in (("mc1k", s["mc"], s["paths"]), ("mc100k", s["mc_big"], 0)):
                 if n == 0:
                     continue
-                mcd = os.path.join(d, sub + "-" + label)
-                args = ["mc", os.path.join(d, sub, "solution.json"), "--samples", n, "--seed", 1,
-                        "--out", mcd]
-                if paths:
-                    args += ["--paths", paths]
-                if label == "mc100k":
-                    # Two threads give the same samples (seeded per sample) and use
-                    # the core the other pipeline leaves idle near the end.
-                    args += ["--threads", s["mc_threads"]]
-                code, wall = run(args, log)
+                # Two threads for 1e5 samples give the same samples (seeded per
+                # sample) and use the core the other pipeline leaves idle near the end.
+                m, wall = monte_carlo_into(os.path.join(d, sub + "-" + label), log,
+                                           os.path.join(d, sub), samples=n, seed=1, paths=paths,
+                                           threads=s["mc_threads"] if label == "mc100k" else 1)
                 times.append((key, method, label, wall))
-                if code == 0:
-                    m = load(os.path.join(mcd, "mc.json"))
+                if m is not None:
                     for i, x in enumerate(STATES):
                         row["%s_std_%s" % (label, x)] = m["final_std"][i]
                         row["%s_ci_%s" % (label, x)] = m["final_std_ci"][i]
@@ -321,10 +329,10 @@ def problem_pipeline(key, problem, out, s, log):
         rows.append(row)
     # Pontryagin's conditions on the direct solution and its multiplier
     # estimates: how near an extremal the indirect method starts (report.md).
-    if direct and direct["converged"]:
+    if direct and direct.converged:
         run_pmp(os.path.join(d, "direct", "solution.json"), "direct-pmp")
     # The paper's figures from the direct solution (the paper's method).
-    if direct and direct["converged"] and key in FIGURE:
+    if direct and direct.converged and key in FIGURE:
         fig = os.path.join(out, FIGURE[key])
         subprocess.run([PY, os.path.join(HERE, "figures.py"), "trajectories",
                         os.path.join(d, "direct"), os.path.join(d, "direct-mc1k"), "--out", fig],
@@ -343,26 +351,23 @@ def paths_pipeline(out, s, log):
     d = os.path.join(out, "runs", "paths")
     os.makedirs(d, exist_ok=True)
     n = s["path_nodes"]
-    specs = [
-        ("eps_saturated", "powered_descent_saturated",
-         ["--param", "eps", "--from", 0.5, "--to", 0.005, "--method", "direct", "--nodes", n]),
-        ("eps_b_open_loop", "powered_descent_open_loop_as_printed",
-         ["--param", "eps_b", "--from", 1e8, "--to", 1e-5, "--method", "indirect"]),
-        ("sigma_saturated", "powered_descent_saturated",
-         ["--param", "sigma_scale", "--from", 0, "--to", s["sigma_to"], "--method", "direct",
-          "--nodes", n, "--first-step", s["sigma_to"] / 20, "--mc-samples", s["path_mc"]]),
-        ("P0_open_loop", "powered_descent_open_loop",
-         ["--param", "P0_scale", "--from", 1, "--to", 25, "--method", "direct", "--nodes", n,
-          "--mc-samples", s["path_mc"] * 10]),
-        ("p_chance", "powered_descent_chance",
-         ["--param", "p", "--from", 0.5, "--to", 0.999, "--method", "direct", "--nodes", n,
-          "--first-step", 0.1]),
+    specs = [  # (name, problem, key, from, to, options)
+        ("eps_saturated", "powered_descent_saturated", "eps", 0.5, 0.005,
+         dict(method="direct", nodes=n)),
+        ("eps_b_open_loop", "powered_descent_open_loop_as_printed", "eps_b", 1e8, 1e-5,
+         dict(method="indirect")),
+        ("sigma_saturated", "powered_descent_saturated", "sigma_scale", 0, s["sigma_to"],
+         dict(method="direct", nodes=n, first_step=s["sigma_to"] / 20, mc_samples=s["path_mc"])),
+        ("P0_open_loop", "powered_descent_open_loop", "P0_scale", 1, 25,
+         dict(method="direct", nodes=n, mc_samples=s["path_mc"] * 10)),
+        ("p_chance", "powered_descent_chance", "p", 0.5, 0.999,
+         dict(method="direct", nodes=n, first_step=0.1)),
     ]
     results, times = {}, []
-    for name, problem, args in specs:
+    for name, problem, key, start, stop, options in specs:
         pd = os.path.join(d, name)
         shutil.rmtree(pd, ignore_errors=True)
-        code, wall = run(["continue", problem] + args + ["--out", pd], log)
+        code, wall = continue_into(pd, log, problem, key, start, stop, **options)
         times.append((name, "continue", "path", wall))
         if os.path.exists(os.path.join(pd, "path.csv")):
             subprocess.run([PY, os.path.join(HERE, "plot_path.py"), pd, "--out",
@@ -378,6 +383,25 @@ def paths_pipeline(out, s, log):
     error_indicator_figure([("Problem 7, sigma_scale", os.path.join(d, "sigma_saturated")),
                             ("Problem 5, P0_scale", os.path.join(d, "P0_open_loop"))], out)
     return results, times
+
+
+def continue_into(out_dir, log, problem, key, start, stop, **options):
+    """statlin.continue_path with its files in out_dir, as `statlin continue --out`
+    writes them: (0 when the path reached `stop`, 1 when it stopped early or its start
+    failed, the program's exit codes; wall s)."""
+    call = "continue_path(%s, %s, %r, %r, %s)" % (
+        problem, key, start, stop, ", ".join("%s=%r" % kv for kv in sorted(options.items())))
+    t0 = time.time()
+    try:
+        path = statlin.continue_path(problem, key, start, stop, out=out_dir, **options)
+        code, outcome = (0, "completed") if path.completed else (1, "stopped: " + path.reason)
+    except statlin.SolverError as e:
+        code, outcome = 1, "failed: %s" % e
+    except ValueError as e:
+        fail("%s: bad input: %s" % (call, e))
+    wall = time.time() - t0
+    log_call(log, call, outcome, wall)
+    return code, wall
 
 
 def indicator_rows(pd):
@@ -480,10 +504,8 @@ def alternative_solve(k, out, s):
     problem, _, overrides = ALTERNATIVES[k]
     d = os.path.join(out, "runs", "alternatives")
     os.makedirs(d, exist_ok=True)
-    args = ["solve", problem, "--nodes", s["alt_nodes"], "--max-iter", 1500]
-    for o in overrides:
-        args += ["--set", o]
-    run(args + ["--out", os.path.join(d, "alt%d" % k)], os.path.join(d, "alt%d.log" % k))
+    solve_into(statlin, os.path.join(d, "alt%d" % k), os.path.join(d, "alt%d.log" % k),
+               statlin.config(problem, overrides), "direct", nodes=s["alt_nodes"], max_iter=1500)
 
 
 def alternatives_table(out):
@@ -737,10 +759,12 @@ def main():
     os.makedirs(a.out)
     log = os.path.join(a.out, "statlin.log")
     rows, times = [], []
-    with futures.ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:
+    # Processes, not threads: IPOPT solves one at a time in a process (MUMPS is not
+    # thread-safe), so two pipelines in one process would take turns.
+    with futures.ProcessPoolExecutor(max_workers=max(1, a.jobs)) as pool:
         # The longest first (Problems 8 and 7, about 330 s each on this machine),
         # then the shorter pipelines and the alternatives' single solves, which
-        # fill the gaps: each job is one thread waiting on one statlin process.
+        # fill the gaps.
         order = ["chance", "saturated", "open_loop", "open_loop_uz_free"]
         jobs = {k: pool.submit(problem_pipeline, k, p, a.out, s,
                                os.path.join(a.out, "statlin-%s.log" % k))

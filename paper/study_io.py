@@ -1,4 +1,5 @@
-"""What the study scripts beside make_paper.py share: running statlin with a log,
+"""What the study scripts beside make_paper.py share: the statlin Python module of
+this tree's build and its calls with a log, running the statlin program with a log,
 writing a study's markdown table and CSV atomically (a temporary name, then rename),
 the paper's printed values (data/paper_values.json) and the prose templates
 (paper/templates/)."""
@@ -22,6 +23,49 @@ def fail(message):
     script = os.path.splitext(os.path.basename(sys.argv[0]))[0]
     print("%s: %s" % (script, message), file=sys.stderr)
     sys.exit(2)
+
+
+def import_statlin():
+    """The statlin Python module of this tree's build (build/python), or of the
+    directory $STATLIN_PYTHONPATH names; exit 2 when it is not built."""
+    where = os.environ.get("STATLIN_PYTHONPATH", os.path.join(ROOT, "build", "python"))
+    if not os.path.isdir(os.path.join(where, "statlin")):
+        fail("%s has no statlin module: build first (make build)" % where)
+    sys.path.insert(0, where)
+    import statlin
+    return statlin
+
+
+def log_call(log, call, outcome, wall):
+    """Appends one line to `log`: a module call, what it gave and its wall time."""
+    with open(log, "a") as f:
+        f.write("statlin.%s -> %s (%.2f s)\n" % (call, outcome, wall))
+
+
+def solve_into(statlin, out_dir, log, config, method, **options):
+    """statlin.solve(config, method, **options) written into out_dir as `statlin solve
+    --out` writes it. Returns (the Solution, its last iterate when it did not converge,
+    or None when the method failed before one; wall s). Bad input exits 2, like the
+    program's exit code 2."""
+    call = "solve(%s, method=%r%s)" % (config.problem, method, "".join(
+        ", %s=%r" % kv for kv in sorted(options.items())))
+    t0 = time.time()
+    try:
+        solution = statlin.solve(config, method=method, **options)
+        outcome = "converged"
+    except statlin.ConvergenceError as e:
+        solution, outcome = e.solution, "not converged: %s" % e
+    except statlin.SolverError as e:
+        solution, outcome = None, "failed: %s" % e
+    except ValueError as e:
+        fail("%s: bad input: %s" % (call, e))
+    wall = time.time() - t0
+    if config.overrides:
+        call += " with " + ", ".join(config.overrides)
+    log_call(log, call, outcome, wall)
+    if solution is not None:
+        solution.save(out_dir)
+    return solution, wall
 
 
 def run_statlin(binary, args, log, allow_failure=False):
