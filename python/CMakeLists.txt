@@ -38,4 +38,15 @@ if(STATLIN_BUILD_TESTS)
     set_tests_properties(Python.${name} PROPERTIES LABELS python TIMEOUT 300
       ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;STATLIN_BINARY=$<TARGET_FILE:statlin>;STATLIN_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
   endforeach()
+  # The scripts of examples/python/, as a researcher runs them: each checks its
+  # own result (a Monte Carlo interval, the collocation error shrinking) and
+  # exits 1 when it fails.
+  file(GLOB STATLIN_PYTHON_EXAMPLES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/examples/python/*.py)
+  foreach(script ${STATLIN_PYTHON_EXAMPLES})
+    get_filename_component(name ${script} NAME_WE)
+    add_test(NAME Python.examples.${name}
+      COMMAND ${Python_EXECUTABLE} ${script} --out ${CMAKE_BINARY_DIR}/examples-python/${name})
+    set_tests_properties(Python.examples.${name} PROPERTIES LABELS python TIMEOUT 300
+      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;MPLBACKEND=Agg")
+  endforeach()
 endif()

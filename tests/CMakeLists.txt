@@ -25,8 +25,9 @@ endforeach()
 add_test(NAME PaperReducedMatchesTheReference
   COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/paper/check_reduced.py --bin $<TARGET_FILE:statlin>)
 # COST: ctest -j starts the longest test first instead of last.
+# make_paper.py drives statlin through the Python module of this build.
 set_tests_properties(PaperReducedMatchesTheReference PROPERTIES TIMEOUT 900 COST 1000
-  LABELS regression)
+  LABELS regression ENVIRONMENT "STATLIN_PYTHONPATH=${CMAKE_BINARY_DIR}/python")
 
 # The include direction of docs/architecture.md (and the check's own test).
 add_test(NAME Architecture.IncludesFollowTheLayers
