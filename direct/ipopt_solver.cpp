@@ -294,10 +294,24 @@ NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
   result.summary.function_eval_s = eval_s;
   result.summary.termination = status_name(status);
   result.summary.converged = status == Ipopt::Solve_Succeeded;
+  if (status == Ipopt::Invalid_Option && !options.extra.empty()) {
+    // An option IPOPT took but cannot run with (linear_solver=ma27 without HSL).
+    std::string given;
+    for (const std::string& entry : options.extra) given += (given.empty() ? "" : ", ") + entry;
+    throw InputError("IPOPT cannot run with the option(s) " + given + " (Invalid_Option)");
+  }
   if (result.x.size() == 0) {
+    // IPOPT stopped before its first iterate (finalize_solution never ran): the
+    // start, with zero multipliers, sized as the callers expect.
     result.x.resize(problem.num_variables());
     problem.initial_point(result.x.data());
   }
+  const auto n = static_cast<Eigen::Index>(problem.num_variables());
+  const auto m = static_cast<Eigen::Index>(problem.num_constraints());
+  if (result.z_lower.size() != n) result.z_lower = Eigen::VectorXd::Zero(n);
+  if (result.z_upper.size() != n) result.z_upper = Eigen::VectorXd::Zero(n);
+  if (result.lambda.size() != m) result.lambda = Eigen::VectorXd::Zero(m);
+  if (result.g.size() != m) result.g = Eigen::VectorXd::Zero(m);
   return result;
 }
 

@@ -22,6 +22,7 @@
 
 #include "core/errors.hpp"
 #include "core/version.hpp"
+#include "io/atomic_file.hpp"
 #include "io/control_file.hpp"
 #include "io/solution_file.hpp"
 #include "problems/registry.hpp"
@@ -237,7 +238,7 @@ py::dict read_solution_file(const std::string& path) {
   const StoredSolution stored = read_solution(path);
   const ProblemInstance problem = load_problem_from_toml(stored.config_toml, path);
   if (stored.guess.z.rows() != problem.ocp->nz())
-    throw InputError(path + ": state dimension differs from the problem");
+    throw InputError(path + ": state dimension differs");  // as studies/simulate.cpp
   py::dict d;
   const py::tuple mc = moments_of(*problem.ocp, stored.guess.z);
   d["mean"] = mc[0];
@@ -483,6 +484,15 @@ PYBIND11_MODULE(_statlin, m) {
         write_solution_files(dir, s.problem, s.solution);
       });
   m.def("solve", &solve_config);
+  // The files of a solution read back, written again by the library's writer
+  // (the directory, then each file atomically), with its messages.
+  m.def("write_files", [](const std::string& dir,
+                          const std::vector<std::pair<std::string, std::string>>& files) {
+    py::gil_scoped_release release;
+    ensure_directory(dir);
+    for (const auto& [name, text] : files)
+      write_file_atomically((std::filesystem::path(dir) / name).string(), text);
+  });
   m.def("read_solution", &read_solution_file);
 
   py::class_<Simulated>(m, "Simulated")

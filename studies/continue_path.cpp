@@ -163,8 +163,10 @@ ContinuationOptions continuation_options(const ContinuePathOptions& a, const Con
   if (o.predictor == Predictor::tangent && !indirect)
     throw InputError("--predictor tangent needs --method indirect");
   if (a.max_steps < 1) throw InputError("--max-steps must be at least 1");
-  if (a.first_step < 0 || a.min_step < 0 || a.max_step < 0)
+  // (0: automatic; NaN is refused, not taken as 0.)
+  if (!(a.first_step >= 0) || !(a.min_step >= 0) || !(a.max_step >= 0))
     throw InputError("--first-step, --min-step and --max-step must not be negative");
+  if (!(a.max_wall > 0)) throw InputError("--max-wall must be positive");
   if (a.arcs < 1) throw InputError("--arcs must be at least 1");
   o.max_steps = a.max_steps;
   o.first_step = a.first_step;

@@ -61,16 +61,26 @@ def _bool(name, value):
     return bool(value)
 
 
+def _no_nul(name, value):
+    # The library takes C++ strings: a NUL would cut a path (or a message) short.
+    if "\0" in value:
+        raise ValueError(f"{name} must not contain a NUL character: {value!r}")
+    return value
+
+
 def _str(name, value):
     if not isinstance(value, str):
         raise ValueError(f"{name} must be a string, not {value!r}")
-    return value
+    return _no_nul(name, value)
 
 
 def _path(name, value):
     if not isinstance(value, (str, os.PathLike)):
         raise ValueError(f"{name} must be a path, not {value!r}")
-    return os.fspath(value)
+    value = os.fspath(value)
+    if not isinstance(value, str):  # a PathLike of bytes
+        raise ValueError(f"{name} must be a path, not {value!r}")
+    return _no_nul(name, value)
 
 
 def _strings(name, value):
@@ -110,7 +120,7 @@ def _toml_number(key, value):
 def _toml_value(key, value):
     """A Python value as the text of `--set key=value`."""
     if isinstance(value, str):
-        return value  # as on the command line: TOML, else a bare string
+        return _no_nul(key, value)  # as on the command line: TOML, else a bare string
     if isinstance(value, (bool, np.bool_)):
         return "true" if value else "false"
     if isinstance(value, numbers.Real):
@@ -130,7 +140,7 @@ def _assignments(overrides, keywords):
         if isinstance(overrides, collections.abc.Mapping):
             keywords = {**dict(overrides), **keywords}
         elif isinstance(overrides, str):
-            out.append(overrides)
+            out.append(_no_nul("override", overrides))
         elif isinstance(overrides, collections.abc.Iterable):
             out.extend(_str("override", o) for o in overrides)
         else:
@@ -192,6 +202,7 @@ def config(name_or_toml, overrides=None, **keywords):
     if not isinstance(name_or_toml, str):
         raise ValueError("config: expected a problem name, a TOML file or TOML text, not "
                          f"{name_or_toml!r}")
+    _no_nul("config", name_or_toml)
     is_toml = "\n" in name_or_toml or "=" in name_or_toml
     return Config(_statlin.ConfigSpec(name_or_toml, is_toml, _assignments(overrides, keywords)))
 
@@ -211,13 +222,6 @@ def problem_info(name):
 
 
 # ---- solutions ------------------------------------------------------------------------
-
-
-def _write_atomically(path, text):
-    tmp = f"{path}.tmp.{os.getpid()}"
-    with open(tmp, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
 
 
 def _floats(rows):
@@ -262,13 +266,8 @@ class Solution:
         dir = _path("dir", dir)
         if self._handle is not None:
             self._handle.write(dir)
-        else:
-            try:
-                os.makedirs(dir, exist_ok=True)
-                for name, text in self._files.items():
-                    _write_atomically(os.path.join(dir, name), text)
-            except OSError as e:
-                raise ValueError(f"{dir}: cannot write ({e.strerror})") from None
+        else:  # the files it was read from, by the library's writer (its messages)
+            _statlin.write_files(dir, list(self._files.items()))
         self._file = _FileMark(os.path.join(dir, "solution.json"))
         return self._file.path
 
@@ -283,39 +282,77 @@ def _solution_file(path):
     return os.path.join(path, "solution.json") if os.path.isdir(path) else path
 
 
+def _read_bytes(file):
+    try:
+        with open(file, "rb") as f:
+            return f.read()
+    except OSError:
+        raise ValueError(f"{file}: cannot read solution file") from None
+
+
+def _stored(file, j, key, kind, default):
+    """An optional solution.json key the library's reader does not check."""
+    value = j.get(key, default)
+    ok = {
+        "str": lambda v: isinstance(v, str),
+        "bool": lambda v: isinstance(v, bool),
+        "dict": lambda v: isinstance(v, dict),
+        "numbers": lambda v: isinstance(v, dict) and all(
+            x is None or (isinstance(x, (int, float)) and not isinstance(x, bool))
+            for x in v.values()),
+        "array": lambda v: isinstance(v, list),
+    }[kind](value)
+    if not ok:
+        raise ValueError(f"{file}: missing or malformed solution key '{key}'")
+    return value
+
+
 def load(path):
     """The solution in DIR (or DIR/solution.json), as `statlin solve --out DIR`
     wrote it; ValueError when it cannot be read."""
     file = _solution_file(path)
     moments = _statlin.read_solution(file)  # the library's reader checks the file
-    with open(file) as f:
-        text = f.read()
-    j = json.loads(text)
+    text = _read_bytes(file)
+    try:
+        # As the library's reader: the first JSON value of the file.
+        j, _ = json.JSONDecoder().raw_decode(text.decode("utf-8", errors="replace").lstrip())
+    except ValueError:
+        raise ValueError(f"{file}: not a JSON solution file") from None
+    if not isinstance(j, dict):
+        raise ValueError(f"{file}: not a JSON solution file")
     files = {"solution.json": text}
     trajectory = os.path.join(os.path.dirname(file), "trajectory.csv")
-    if os.path.exists(trajectory):
-        with open(trajectory) as f:
-            files["trajectory.csv"] = f.read()
-    data = {
-        "problem": j["problem"],
-        "method": j.get("method", ""),
-        "scheme": j.get("scheme", ""),
-        "converged": j.get("converged", False),
-        "tf": j["tf"],
-        "cost": j.get("cost", {}),
-        "summary": j.get("summary", {}),
-        "state_names": moments["state_names"],
-        "control_names": moments["control_names"],
-        "t": j["t"],
-        "mean": moments["mean"],
-        "cov": moments["cov"],
-        "controls": j["u"],
-        "z": j["z"],
-        "costate": j.get("costate", []),
-        "costate0": j.get("costate0", []),
-        "config_toml": j["config_toml"],
-    }
-    return Solution(data, files=files, path=_FileMark(os.path.abspath(file)))
+    if os.path.isfile(trajectory):
+        try:
+            with open(trajectory, "rb") as f:
+                files["trajectory.csv"] = f.read()
+        except OSError:
+            pass  # solution.json is the solution; save() then writes it alone
+    try:
+        data = {
+            "problem": j["problem"],
+            "method": _stored(file, j, "method", "str", ""),
+            "scheme": _stored(file, j, "scheme", "str", ""),
+            "converged": _stored(file, j, "converged", "bool", False),
+            "tf": j["tf"],
+            "cost": _stored(file, j, "cost", "numbers", {}),
+            "summary": _stored(file, j, "summary", "dict", {}),
+            "state_names": moments["state_names"],
+            "control_names": moments["control_names"],
+            "t": j["t"],
+            "mean": moments["mean"],
+            "cov": moments["cov"],
+            "controls": j["u"],
+            "z": j["z"],
+            "costate": _stored(file, j, "costate", "array", []),
+            "costate0": _stored(file, j, "costate0", "array", []),
+            "config_toml": j["config_toml"],
+        }
+        return Solution(data, files=files, path=_FileMark(os.path.abspath(file)))
+    except (KeyError, TypeError, ValueError) as e:
+        if isinstance(e, ValueError) and str(e).startswith(file):
+            raise
+        raise ValueError(f"{file}: missing or malformed solution key ({e})") from None
 
 
 _SOLVE_OPTIONS = {
@@ -449,7 +486,11 @@ class MonteCarlo:
 
     def save(self, dir):
         """DIR/mc.json, DIR/mc_errors.csv (and samples.csv with paths), as `statlin mc --out DIR`."""
-        self._handle.write(_path("dir", dir))
+        dir = _path("dir", dir)
+        if self._handle is None:
+            raise ValueError("this Monte Carlo is a Simulation's: Simulation.save(dir) writes its "
+                             "mc.json and mc_errors.csv")
+        self._handle.write(dir)
 
     def __repr__(self):
         return (f"statlin.MonteCarlo({self.samples} samples, max relative error of the SL mean "
@@ -500,9 +541,19 @@ class Simulation:
         self._handle.write(_path("dir", dir))
 
 
+def _real(x):
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+
+
 def _float_array(name, value, ndim):
     try:
-        a = np.asarray(value, dtype=float)
+        a = np.asarray(value)
+        # Real numbers only: no silent casts of booleans, strings, complex
+        # numbers (numpy drops the imaginary part) or None.
+        if a.dtype.kind not in "iuf" and not (
+                a.dtype.kind == "O" and all(_real(x) for x in a.flat)):
+            raise TypeError
+        a = a.astype(float)
     except (TypeError, ValueError):
         raise ValueError(f"{name}: expected an array of numbers, not {value!r}") from None
     if a.ndim != ndim:
@@ -517,7 +568,10 @@ def simulate(config, t, controls, samples=0, seed=1, threads=1, **options):
     options: steps, outputs."""
     cfg = _as_config(config)
     t = _float_array("t", t, 1)
-    u = np.asarray(controls, dtype=object)
+    try:
+        u = np.asarray(controls, dtype=object)
+    except (TypeError, ValueError):
+        raise ValueError(f"controls: expected an array of numbers, not {controls!r}") from None
     if u.ndim == 1:
         controls = np.reshape(_float_array("controls", controls, 1), (-1, 1))
     controls = _float_array("controls", controls, 2)
@@ -592,21 +646,22 @@ def continue_path(config, key, start, stop, method="indirect", out=None, init=No
     cfg = _as_config(config)
     opts = _statlin.ContinuePathOptions()
     opts.param = _str("key", key)
-    opts.from_ = _float("start", start)
+    opts.from_ = _float("start", start)  # finite: the library's check
     opts.to = _float("stop", stop)
-    if not (math.isfinite(opts.from_) and math.isfinite(opts.to)):
-        raise ValueError("start and stop must be finite numbers")
     opts.method = _str("method", method)
     _set_options(opts, options, _CONTINUE_OPTIONS, "continue")
     keep = out is not None
+    if keep and _path("out", out) == "":
+        raise ValueError("continue: --out is required")  # the library's message, before a write
     dir = os.path.abspath(_path("out", out)) if keep else tempfile.mkdtemp(prefix="statlin-path-")
+    config_file = None
+    created = keep and not os.path.lexists(dir)
     try:
         opts.out = dir
         if cfg._spec.is_toml:
             # The path reads its config from a file (continuation.json records it).
             config_file = os.path.join(dir, "config.toml")
-            os.makedirs(dir, exist_ok=True)
-            _write_atomically(config_file, cfg._spec.source)
+            _statlin.write_files(dir, [("config.toml", cfg._spec.source)])
             opts.config = config_file
         else:
             opts.config = cfg._spec.source
@@ -619,6 +674,19 @@ def continue_path(config, key, start, stop, method="indirect", out=None, init=No
         finally:
             if start_file is not None:
                 start_file.__exit__()
+    except BaseException:
+        # Refused (or interrupted) before the path began: take back what was
+        # written for it. A path that wrote continuation.json keeps its files
+        # (`statlin continue --resume DIR`).
+        if keep and not os.path.exists(os.path.join(dir, "continuation.json")):
+            if config_file is not None and os.path.isfile(config_file):
+                os.remove(config_file)
+            if created and os.path.isdir(dir) and not os.listdir(dir):
+                os.rmdir(dir)
+        if not keep:
+            shutil.rmtree(dir, ignore_errors=True)
+        raise
+    try:
         table = _read_path_csv(os.path.join(dir, "path.csv"))
         steps = [int(s) for s, a in zip(table["step"], table["accepted"]) if a == 1.0]
         solutions = [load(os.path.join(dir, f"step-{s}")) for s in steps]
