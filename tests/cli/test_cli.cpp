@@ -409,6 +409,48 @@ TEST_P(CliBadInput, ExitCode2OneLineNamingTheCulpritAndNothingWritten) {
 INSTANTIATE_TEST_SUITE_P(Simulate, CliBadInput, ::testing::ValuesIn(bad_inputs()),
                          [](const ::testing::TestParamInfo<BadInput>& i) { return i.param.name; });
 
+// IPOPT took linear_solver=ma27 (a registered option) but returned
+// Invalid_Option without an iterate (no HSL): the collocation then read
+// multipliers that did not exist (an Eigen assertion, SIGABRT).
+TEST(Cli, AnIpoptOptionIpoptCannotRunWithIsBadInput) {
+  st::TempDir dir;
+  const std::string out = dir / "out";
+  const auto r = st::run_statlin({"solve", "linear_oscillator", "--nodes", "10", "--ipopt-option",
+                                  "linear_solver=ma27", "--out", out},
+                                 dir);
+  EXPECT_EQ(r.code, 2) << r.err;
+  const auto lines = st::lines_of(r.err);
+  ASSERT_EQ(lines.size(), 1u) << r.err;
+  EXPECT_EQ(lines[0], "statlin: IPOPT cannot run with the option(s) linear_solver=ma27 "
+                      "(Invalid_Option)");
+  EXPECT_FALSE(fs::exists(out));
+}
+
+// NaN steps were taken as 0 (automatic), a NaN --max-wall as no limit and 0 as
+// a path that stops after its first solve.
+TEST(Cli, ContinueRefusesNanStepsAndNonPositiveWallTimes) {
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"--first-step", "nan"}, "--first-step, --min-step and --max-step must not be negative"},
+      {{"--min-step", "nan"}, "--first-step, --min-step and --max-step must not be negative"},
+      {{"--max-step", "nan"}, "--first-step, --min-step and --max-step must not be negative"},
+      {{"--max-wall", "nan"}, "--max-wall must be positive"},
+      {{"--max-wall", "0"}, "--max-wall must be positive"},
+  };
+  for (const auto& [flags, message] : cases) {
+    SCOPED_TRACE(flags[0] + " " + flags[1]);
+    st::TempDir dir;
+    const std::string out = dir / "out";
+    std::vector<std::string> args = {"continue", "linear_oscillator", "--param", "sigma_scale",
+                                     "--from", "1", "--to", "1.2", "--method", "direct"};
+    args.insert(args.end(), flags.begin(), flags.end());
+    args.insert(args.end(), {"--out", out});
+    const auto r = st::run_statlin(args, dir);
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_EQ(r.err, "statlin: " + message + "\n");
+    EXPECT_FALSE(fs::exists(out));
+  }
+}
+
 TEST(Cli, CommandLineErrorsAreOneLineExitCode2) {
   st::TempDir dir;
   write_input_files(dir);
