@@ -157,11 +157,21 @@ class Config(collections.abc.Mapping):
 
     def __init__(self, spec):
         info = _statlin.load_config(spec)
-        self._spec = spec
-        self.problem = info["problem"]
-        self.toml = info["toml"]
-        self.continuable = tuple(info["continuable"])
-        self._values = json.loads(info["json"])
+        setattr_ = super().__setattr__
+        setattr_("_spec", spec)
+        setattr_("problem", info["problem"])
+        setattr_("toml", info["toml"])
+        setattr_("continuable", tuple(info["continuable"]))
+        setattr_("_values", json.loads(info["json"]))
+
+    def __setattr__(self, name, value):
+        # Read-only: solve() reads the config from its source and overrides,
+        # so `cfg.problem = ...` would be silently ignored.
+        hint = f" (set({name}=...) returns a changed config)" if name in self._values else ""
+        raise AttributeError(f"a Config is read-only: cannot set '{name}'{hint}")
+
+    def __delattr__(self, name):
+        raise AttributeError(f"a Config is read-only: cannot delete '{name}'")
 
     @property
     def overrides(self):

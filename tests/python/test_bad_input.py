@@ -214,3 +214,16 @@ def test_a_refused_path_from_toml_text_leaves_nothing_behind(tmp_path):
     path = statlin.continue_path(cfg, "sigma_scale", 1.0, 1.05, method="direct", nodes=10,
                                  max_steps=1, out=tmp_path / "ran")
     assert path.accepted >= 1 and (tmp_path / "ran" / "config.toml").exists()
+
+
+def test_a_config_is_read_only_attributes_included():
+    # `cfg.problem = "x"` was accepted and silently ignored by solve().
+    cfg = statlin.config(LO)
+    with pytest.raises(AttributeError, match=r"read-only: cannot set 'omega' \(set\(omega=\.\.\.\)"):
+        cfg.omega = 2.0
+    for name in ("problem", "toml", "continuable", "_spec", "anything"):
+        with pytest.raises(AttributeError, match=f"read-only: cannot set '{name}'"):
+            setattr(cfg, name, "x")
+    with pytest.raises(AttributeError, match="read-only"):
+        del cfg.problem
+    assert cfg.problem == LO and cfg.set(omega=2.0)["omega"] == 2.0 and cfg["omega"] == 1.0
