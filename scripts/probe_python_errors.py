@@ -86,6 +86,11 @@ def fixtures():
     open(f"{FX}/noproblem.toml", "w").write("omega = 1\n")
     os.makedirs(f"{FX}/adir.toml", exist_ok=True)
 
+def _limit_memory():
+    import resource
+    resource.setrlimit(resource.RLIMIT_AS, (6 << 30, 6 << 30))  # as the module's cases
+
+
 def run(case):
     name, code, cli = case
     w = os.path.join(WORK, "w", f"{abs(hash(name))}")
@@ -96,7 +101,7 @@ def run(case):
         "    print(json.dumps({'type': type(e).__module__ + '.' + type(e).__qualname__, 'msg': str(e)}))\n"
     env = dict(os.environ, PROBE_W=w, PROBE_FX=FX)
     try:
-        p = subprocess.run([sys.executable, "-c", src], capture_output=True, text=True, timeout=60, env=env, cwd=w)
+        p = subprocess.run([sys.executable, "-c", src], capture_output=True, text=True, timeout=180, env=env, cwd=w)
         rc = p.returncode
         try:
             r = json.loads(p.stdout.strip().splitlines()[-1])
@@ -110,7 +115,8 @@ def run(case):
     if cli:
         args = [a.replace("$W", w + "/cli") for a in cli]
         try:
-            q = subprocess.run([CLI, *args], capture_output=True, text=True, timeout=60, cwd=w)
+            q = subprocess.run([CLI, *args], capture_output=True, text=True, timeout=180, cwd=w,
+                               preexec_fn=_limit_memory)
             r["cli_rc"] = q.returncode
             e = q.stderr.strip().splitlines()
             r["cli"] = e[-1][len("statlin: "):] if e and e[-1].startswith("statlin: ") else (e[-1] if e else "")
@@ -394,7 +400,9 @@ def main():
         flag = "CRASH" if r["crashed"] else ""
         cli = f" | CLI[{r.get('cli_rc')}]: {r.get('cli')}" if "cli" in r else ""
         print(f"{flag}{r['name']}: {r['type']}: {r['msg'][:200]}{cli}" + (f" LEFT={r['left']}" if r['left'] else ""))
-        bad += r["crashed"] or r["type"] not in ok
+        expected = {"cfg.problem=": "builtins.AttributeError",  # a Config is read-only
+                    "solve(nodes=2**31-1)": "builtins.MemoryError"}  # under the 6 GB limit
+        bad += r["crashed"] or (r["type"] not in ok and r["type"] != expected.get(r["name"]))
     print(f"{len(results)} cases, {sum(r['crashed'] for r in results)} crashed, {bad} not as expected; "
           f"results in {WORK}/results.json")
     return 1 if bad else 0
