@@ -41,6 +41,14 @@ option(STATLIN_BUILD_PYTHON "Build the Python module (python/)" ON)
 include(cmake/statlinDependencies.cmake)
 find_package(CLI11 REQUIRED)
 find_path(TOMLPP_INCLUDE toml++/toml.h REQUIRED)  # header-only, private to statlin_core
+# MPI, for the program only (docs/cluster.md): under mpirun it shares its Monte
+# Carlo blocks over the ranks. The libraries and the Python module never link it.
+find_package(MPI COMPONENTS CXX QUIET)
+option(STATLIN_MPI "The statlin program runs its Monte Carlo on MPI ranks (needs MPI)"
+  ${MPI_CXX_FOUND})
+if(STATLIN_MPI AND NOT MPI_CXX_FOUND)
+  message(FATAL_ERROR "STATLIN_MPI is on but no MPI was found (scripts/install-deps.sh)")
+endif()
 
 # Our warnings, for our targets only (never a consumer's: BUILD_INTERFACE).
 add_library(statlin_warnings INTERFACE)
@@ -157,6 +165,16 @@ target_link_libraries(statlin_studies PUBLIC statlin_problems statlin_direct sta
 # ---- command line (cli/) ------------------------------------------------------------
 add_executable(statlin cli/main.cpp cli/commands.cpp cli/accessibility_command.cpp
   cli/continue_command.cpp cli/compare_command.cpp cli/pmp_command.cpp)
+if(STATLIN_MPI)
+  # MPI first on the link line: Debian's sequential MUMPS (behind IPOPT) exports
+  # stubs of MPI_Init, MPI_Comm_rank and MPI_Finalize, and the first library
+  # that defines a symbol is the one every call binds to. MUMPS itself calls
+  # only its Fortran stubs, which libmpi does not define.
+  target_link_libraries(statlin PRIVATE MPI::MPI_CXX)
+  target_sources(statlin PRIVATE cli/process_session_mpi.cpp)
+else()
+  target_sources(statlin PRIVATE cli/process_session_single.cpp)
+endif()
 target_link_libraries(statlin PRIVATE statlin_studies CLI11::CLI11 ${STATLIN_WARNINGS})
 
 # ---- statlin::statlin: every library, for a program or module built on statlin ------

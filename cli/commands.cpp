@@ -28,7 +28,9 @@ void add_monte_carlo_options(CLI::App* cmd, MonteCarloArgs& a, bool samples_requ
                       samples_required ? "Monte Carlo samples" : "Monte Carlo samples (0: none)");
   if (samples_required) samples->required();
   cmd->add_option("--seed", a.seed, "Monte Carlo seed (same seed, same numbers, any --threads)");
-  cmd->add_option("--threads", a.threads, "Monte Carlo threads");
+  cmd->add_option("--threads", a.threads,
+                  "Monte Carlo threads (per process under mpirun; the same numbers for any count "
+                  "of either)");
   cmd->add_option("--steps", a.steps, "Euler-Maruyama steps on [0, tf]");
   cmd->add_option("--outputs", a.outputs, "output times / moment snapshots (uniform in t)");
 }
@@ -96,7 +98,7 @@ Action add_problems_command(CLI::App& app) {
   };
 }
 
-Action add_simulate_command(CLI::App& app) {
+Action add_simulate_command(CLI::App& app, const ProcessGroup& group) {
   struct Args {
     std::string config, control, out;
     MonteCarloArgs mc;
@@ -110,13 +112,15 @@ Action add_simulate_command(CLI::App& app) {
   add_monte_carlo_options(cmd, a->mc, /*samples_required=*/false);
   cmd->add_option("--set", a->overrides, "override a config key: key=value");
   cmd->add_option("--out", a->out, "output directory")->required();
-  return [a] {
+  return [a, &group] {
     // Everything is validated before the output directory is touched.
-    const MonteCarloOptions options = monte_carlo_options(a->mc);
+    MonteCarloOptions options = monte_carlo_options(a->mc);
+    options.group = group;
     // The control file carries the exported (absolute) parametrisation.
     const ProblemInstance problem = in_exported_form(load_problem(a->config, a->overrides));
     const ControlFile control = read_control_file(a->control, *problem.ocp);
     const Simulation s = simulate(problem.ocp, control.law, control.tf, options);
+    if (group.rank != 0) return 0;
     if (s.mc) {
       print_final_std(*problem.ocp, s.sl, *s.mc);
       std::printf("max relative error of the SL mean %.3g, covariance %.3g (%ld samples, %.2f s)\n",
@@ -182,7 +186,7 @@ Action add_solve_command(CLI::App& app) {
   };
 }
 
-Action add_mc_command(CLI::App& app) {
+Action add_mc_command(CLI::App& app, const ProcessGroup& group) {
   struct Args {
     std::string solution, out;
     MonteCarloArgs mc;
@@ -195,10 +199,12 @@ Action add_mc_command(CLI::App& app) {
                   "record the first K samples' states and control norm at every output time "
                   "in samples.csv (0..samples)");
   cmd->add_option("--out", a->out, "output directory")->required();
-  return [a] {
-    const MonteCarloOptions options = monte_carlo_options(a->mc);
+  return [a, &group] {
+    MonteCarloOptions options = monte_carlo_options(a->mc);
+    options.group = group;
     if (options.samples == 0) throw InputError("--samples must be at least 2");
     const MonteCarloStudy study = monte_carlo(a->solution, options);
+    if (group.rank != 0) return 0;
     write_monte_carlo_files(a->out, study);
     print_final_std(*study.problem.ocp, study.sl, study.result);
     return 0;

@@ -4,14 +4,18 @@
 #include <CLI/CLI.hpp>
 #include <functional>
 
+#include "montecarlo/process_group.hpp"
+
 namespace statlin::cli {
 
 using Action = std::function<int()>;
 
 Action add_problems_command(CLI::App& app);
-Action add_simulate_command(CLI::App& app);
+// `simulate` and `mc` share their Monte Carlo blocks with the processes of
+// `group`; rank 0 prints and writes.
+Action add_simulate_command(CLI::App& app, const ProcessGroup& group);
 Action add_solve_command(CLI::App& app);
-Action add_mc_command(CLI::App& app);
+Action add_mc_command(CLI::App& app, const ProcessGroup& group);
 Action add_accessibility_command(CLI::App& app);  // src/cli/accessibility_command.cpp
 Action add_continue_command(CLI::App& app);       // src/cli/continue_command.cpp
 Action add_compare_command(CLI::App& app);        // src/cli/compare_command.cpp

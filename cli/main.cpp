@@ -1,49 +1,66 @@
 // statlin: robust motion planning by statistical linearization.
 // Exit codes: 0 success, 1 a solver or integrator failed, 2 bad input.
+//
+// Under an MPI launcher every process runs the same command (only `mc` and
+// `simulate`, which share their Monte Carlo blocks); rank 0 prints and writes.
+// Every process ends by agreeing on the exit status with the others: all exit
+// with the largest status, and only the lowest failing rank prints its error,
+// so that bad input, refused on every process, prints one line.
 #include <iostream>
+#include <string>
 
 #include "cli/commands.hpp"
+#include "cli/process_session.hpp"
 #include "core/errors.hpp"
 
 int main(int argc, char** argv) {
+  statlin::cli::ProcessSession session(argc, argv);
+  const statlin::ProcessGroup& group = session.group();
   CLI::App app{"statlin: robust motion planning by statistical linearization"};
   app.require_subcommand(1);
   auto problems = statlin::cli::add_problems_command(app);
-  auto simulate = statlin::cli::add_simulate_command(app);
+  auto simulate = statlin::cli::add_simulate_command(app, group);
   auto solve = statlin::cli::add_solve_command(app);
-  auto mc = statlin::cli::add_mc_command(app);
+  auto mc = statlin::cli::add_mc_command(app, group);
   auto accessibility = statlin::cli::add_accessibility_command(app);
   auto continuation = statlin::cli::add_continue_command(app);
   auto compare = statlin::cli::add_compare_command(app);
   auto pmp = statlin::cli::add_pmp_command(app);
+  int code = 2;
+  std::string error;  // the one line this process prints if it fails
   try {
     app.parse(argc, argv);
+    if (group.size > 1 && !app.got_subcommand("mc") && !app.got_subcommand("simulate"))
+      throw statlin::InputError("only `mc` and `simulate` run on several processes (" +
+                                std::to_string(group.size) + " here)");
+    if (app.got_subcommand("problems")) code = problems();
+    if (app.got_subcommand("simulate")) code = simulate();
+    if (app.got_subcommand("solve")) code = solve();
+    if (app.got_subcommand("mc")) code = mc();
+    if (app.got_subcommand("accessibility")) code = accessibility();
+    if (app.got_subcommand("continue")) code = continuation();
+    if (app.got_subcommand("compare")) code = compare();
+    if (app.got_subcommand("pmp")) code = pmp();
   } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
+    code = group.rank == 0 ? app.exit(e) : 0;
   } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
+    code = group.rank == 0 ? app.exit(e) : 0;
   } catch (const CLI::ParseError& e) {
-    std::cerr << "statlin: " << e.what() << "\n";
-    return 2;
-  }
-  try {
-    if (app.got_subcommand("problems")) return problems();
-    if (app.got_subcommand("simulate")) return simulate();
-    if (app.got_subcommand("solve")) return solve();
-    if (app.got_subcommand("mc")) return mc();
-    if (app.got_subcommand("accessibility")) return accessibility();
-    if (app.got_subcommand("continue")) return continuation();
-    if (app.got_subcommand("compare")) return compare();
-    if (app.got_subcommand("pmp")) return pmp();
+    error = e.what(), code = 2;
+  } catch (const statlin::GroupFailed& e) {
+    return e.status;  // the process that failed reports
   } catch (const statlin::InputError& e) {
-    std::cerr << "statlin: " << e.what() << "\n";
-    return 2;
+    error = e.what(), code = 2;
   } catch (const statlin::SolverError& e) {
-    std::cerr << "statlin: " << e.what() << "\n";
-    return 1;
+    error = e.what(), code = 1;
   } catch (const std::exception& e) {
-    std::cerr << "statlin: internal error: " << e.what() << "\n";
-    return 1;
+    error = std::string("internal error: ") + e.what(), code = 1;
   }
-  return 2;
+  if (group.size > 1) {
+    const statlin::GroupOutcome outcome = group.agree(code);
+    if (outcome.first_rank != group.rank) error.clear();
+    code = outcome.status;
+  }
+  if (!error.empty()) std::cerr << "statlin: " << error << "\n";
+  return code;
 }

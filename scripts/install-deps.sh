@@ -16,6 +16,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev libtomlplusplus-dev
   python3-numpy python3-matplotlib
   pybind11-dev python3-dev python3-pytest   # the Python module (python/) and its tests
+  libopenmpi-dev openmpi-bin                # MPI: the program's Monte Carlo on several processes (docs/cluster.md)
 )
 
 missing=()

@@ -42,6 +42,7 @@ nlohmann::json mc_json(const Ocp& ocp, const MonteCarloResult& mc, const MomentE
   j["samples"] = mc.options.samples;
   j["seed"] = mc.options.seed;
   j["threads"] = mc.options.threads;
+  j["ranks"] = mc.options.group.size;
   j["dt"] = mc.dt;
   j["steps"] = mc.options.steps;
   j["tf"] = mc.tf;

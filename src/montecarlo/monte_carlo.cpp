@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
+#include <exception>
 #include <limits>
 #include <memory>
+#include <stdexcept>
 #include <string>
 
 #include "core/errors.hpp"
@@ -189,6 +192,139 @@ void simulate_sample(const Ocp& ocp, const SamplePlan p, SampleStream& rng, doub
   }
 }
 
+// What a process sends the others: the error of its lowest failed block, if
+// any, then each of its blocks in increasing order: the moment and norm
+// accumulators, the block's final states and the paths it recorded, as the
+// bytes of the doubles (exact).
+struct BlockError {
+  long block = -1;  // -1: none
+  int kind = 0;     // 1 SolverError, 2 Interrupted, 3 InputError, 4 any other
+  std::string message;
+};
+
+BlockError block_error(std::exception_ptr error, long block) {
+  BlockError e;
+  e.block = block;
+  try {
+    std::rethrow_exception(error);
+  } catch (const SolverError& x) {
+    e.kind = 1, e.message = x.what();
+  } catch (const Interrupted& x) {
+    e.kind = 2, e.message = x.what();
+  } catch (const InputError& x) {
+    e.kind = 3, e.message = x.what();
+  } catch (const std::exception& x) {
+    e.kind = 4, e.message = x.what();
+  } catch (...) {
+    e.kind = 4, e.message = "Monte Carlo: unknown error";
+  }
+  return e;
+}
+
+[[noreturn]] void throw_block_error(const BlockError& e) {
+  switch (e.kind) {
+    case 1:
+      throw SolverError(e.message);
+    case 2:
+      throw Interrupted(e.message);
+    case 3:
+      throw InputError(e.message);
+    default:
+      throw std::runtime_error(e.message);
+  }
+}
+
+template <class T>
+void put(std::vector<char>& out, const T* values, std::size_t n) {
+  const std::size_t at = out.size();
+  out.resize(at + n * sizeof(T));
+  if (n > 0) std::memcpy(out.data() + at, static_cast<const void*>(values), n * sizeof(T));
+}
+template <class T>
+void put(std::vector<char>& out, const T& value) {
+  put(out, &value, 1);
+}
+
+struct ByteReader {
+  const std::vector<char>& bytes;
+  std::size_t at = 0;
+  template <class T>
+  void get(T* values, std::size_t n) {
+    if (at + n * sizeof(T) > bytes.size())
+      throw std::runtime_error("Monte Carlo: a process sent fewer bytes than its blocks need");
+    std::memcpy(static_cast<void*>(values), bytes.data() + at, n * sizeof(T));
+    at += n * sizeof(T);
+  }
+  template <class T>
+  T get() {
+    T value;
+    get(&value, 1);
+    return value;
+  }
+  BlockError error() {
+    BlockError e;
+    e.block = static_cast<long>(get<std::int64_t>());
+    e.kind = get<std::int32_t>();
+    e.message.resize(static_cast<std::size_t>(get<std::int64_t>()));
+    get(e.message.data(), e.message.size());
+    return e;
+  }
+};
+
+std::vector<char> pack_error(const BlockError& e) {
+  std::vector<char> out;
+  put(out, static_cast<std::int64_t>(e.block));
+  put(out, static_cast<std::int32_t>(e.kind));
+  put(out, static_cast<std::int64_t>(e.message.size()));
+  put(out, e.message.data(), e.message.size());
+  return out;
+}
+
+BlockError unpack_error(const std::vector<char>& bytes) {
+  return ByteReader{bytes}.error();
+}
+
+struct BlockLayout {
+  int nx, M;
+  long samples, block_size, paths;
+  long first(long blk) const { return blk * block_size; }
+  long last(long blk) const { return std::min(samples, first(blk) + block_size); }
+};
+
+void pack_block(const BlockLayout& l, long blk, const BlockResult& b, const Eigen::MatrixXd& finals,
+                const std::vector<Eigen::MatrixXd>& path_states,
+                const Eigen::MatrixXd& path_control_norm, std::vector<char>& out) {
+  const long first = l.first(blk), last = l.last(blk);
+  put(out, static_cast<std::int64_t>(b.moments.count));
+  put(out, b.moments.data.data(), b.moments.data.size());
+  put(out, static_cast<std::int64_t>(b.norms.count));
+  put(out, b.norms.min.data(), b.norms.min.size());
+  put(out, b.norms.max.data(), b.norms.max.size());
+  put(out, b.norms.mean.data(), b.norms.mean.size());
+  put(out, finals.data() + first * l.nx, static_cast<std::size_t>((last - first) * l.nx));
+  for (long i = first; i < std::min(last, l.paths); ++i) {
+    put(out, path_states[i].data(), static_cast<std::size_t>(path_states[i].size()));
+    for (int k = 0; k < l.M; ++k) put(out, path_control_norm(i, k));
+  }
+}
+
+void unpack_block(const BlockLayout& l, long blk, ByteReader& in, BlockResult& b,
+                  Eigen::MatrixXd& finals, std::vector<Eigen::MatrixXd>& path_states,
+                  Eigen::MatrixXd& path_control_norm) {
+  const long first = l.first(blk), last = l.last(blk);
+  b.moments.count = static_cast<long>(in.get<std::int64_t>());
+  in.get(b.moments.data.data(), b.moments.data.size());
+  b.norms.count = static_cast<long>(in.get<std::int64_t>());
+  in.get(b.norms.min.data(), b.norms.min.size());
+  in.get(b.norms.max.data(), b.norms.max.size());
+  in.get(b.norms.mean.data(), b.norms.mean.size());
+  in.get(finals.data() + first * l.nx, static_cast<std::size_t>((last - first) * l.nx));
+  for (long i = first; i < std::min(last, l.paths); ++i) {
+    in.get(path_states[i].data(), static_cast<std::size_t>(path_states[i].size()));
+    for (int k = 0; k < l.M; ++k) path_control_norm(i, k) = in.get<double>();
+  }
+}
+
 }  // namespace
 
 void validate(const MonteCarloOptions& options) {
@@ -235,7 +371,7 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
   const long block_size = std::max<long>(16, (N + 255) / 256);
   const long blocks = (N + block_size - 1) / block_size;
   std::vector<std::unique_ptr<BlockResult>> block_results(blocks);
-  Eigen::MatrixXd finals(nx, N);
+  Eigen::MatrixXd finals(nx, N);  // by sample index
   // Written by sample index by whichever thread simulates the sample.
   const long paths = options.paths;
   std::vector<Eigen::MatrixXd> path_states(paths, Eigen::MatrixXd(nx, M));
@@ -243,14 +379,24 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
 
   const SamplePlan plan{nx,     nu, ocp.nw(),      ocp.nw_max(),   M,
                         stride, dt, std::sqrt(dt), u_steps.data(), u_snapshots.data()};
-  const int threads = static_cast<int>(std::min<long>(options.threads, blocks));
+  const ProcessGroup& group = options.group;
+  const int ranks = group.size;
+  if (ranks > 1) {
+    const GroupOutcome before = group.agree(0);
+    if (before.status != 0) throw GroupFailed(before.status);
+  }
+  // This process's blocks: rank, rank + K, rank + 2K, ...
+  const long local_blocks = group.rank < blocks ? (blocks - group.rank + ranks - 1) / ranks : 0;
+  const int threads = static_cast<int>(std::min<long>(options.threads, local_blocks));
   // Allocated by the thread that uses it, on its first block.
-  std::vector<std::unique_ptr<ThreadScratch>> scratch(threads);
+  std::vector<std::unique_ptr<ThreadScratch>> scratch(std::max(threads, 1));
+  std::vector<long> failed_item(std::max(threads, 1), local_blocks);
   // One item per block: its samples in order, into its own accumulators. A
   // sample that leaves the finite numbers ends its block, and parallel_for
   // rethrows the error of the lowest such block: the first such sample, as
   // with one thread.
-  parallel_for(static_cast<int>(blocks), threads, [&](int blk, int t) {
+  auto simulate_block = [&](int item, int t) {
+    const long blk = group.rank + static_cast<long>(item) * ranks;
     if (!scratch[t]) scratch[t] = std::make_unique<ThreadScratch>(plan);
     ThreadScratch& s = *scratch[t];
     block_results[blk] = std::make_unique<BlockResult>(nx, M);
@@ -271,7 +417,49 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
         throw SolverError("Monte Carlo: sample " + std::to_string(i) + " is not finite at tf");
       finals.col(i) = s.x;
     }
-  });
+  };
+  if (ranks == 1) {
+    parallel_for(static_cast<int>(blocks), threads, simulate_block);
+  } else {
+    // Every process reaches the exchange, with its blocks or with the error
+    // of its lowest failed block; then every process throws the error of the
+    // lowest failed block of all.
+    BlockError error;
+    try {
+      parallel_for(static_cast<int>(local_blocks), threads, [&](int item, int t) {
+        try {
+          simulate_block(item, t);
+        } catch (...) {
+          failed_item[t] = item;  // a thread's first failure is its last item
+          throw;
+        }
+      });
+    } catch (...) {
+      const long item = *std::min_element(failed_item.begin(), failed_item.end());
+      error = block_error(std::current_exception(), group.rank + item * ranks);
+    }
+    const BlockLayout layout{nx, M, N, block_size, paths};
+    std::vector<char> mine = pack_error(error);
+    if (error.block < 0)
+      for (long blk = group.rank; blk < blocks; blk += ranks)
+        pack_block(layout, blk, *block_results[blk], finals, path_states, path_control_norm, mine);
+    const std::vector<std::vector<char>> all = group.all_gather(mine);
+    BlockError lowest;
+    for (int r = 0; r < ranks; ++r) {
+      const BlockError e = unpack_error(all[r]);
+      if (e.block >= 0 && (lowest.block < 0 || e.block < lowest.block)) lowest = e;
+    }
+    if (lowest.block >= 0) throw_block_error(lowest);
+    for (int r = 0; r < ranks; ++r) {
+      if (r == group.rank) continue;
+      ByteReader in{all[r]};
+      in.error();
+      for (long blk = r; blk < blocks; blk += ranks) {
+        block_results[blk] = std::make_unique<BlockResult>(nx, M);
+        unpack_block(layout, blk, in, *block_results[blk], finals, path_states, path_control_norm);
+      }
+    }
+  }
 
   MomentAccumulator total(nx, M);
   NormBand band(M);

@@ -15,6 +15,12 @@
 // result is bitwise identical for any thread count. Sample paths are recorded
 // by sample index inside the block that simulates the sample, so they are too,
 // and recording them changes no other number.
+//
+// Processes: with options.group of K processes, block b is simulated by rank
+// b mod K (on options.threads threads there), and every process receives every
+// block's accumulators, final states and paths as exact doubles and merges
+// them in block order as one process does: every process returns the result
+// of one process, bit for bit, for any K and thread count.
 #include <Eigen/Dense>
 #include <cstdint>
 #include <vector>
@@ -22,6 +28,7 @@
 #include "core/errors.hpp"
 #include "integrators/control_law.hpp"
 #include "integrators/cvodes_integrator.hpp"
+#include "montecarlo/process_group.hpp"
 #include "ocp/ocp.hpp"
 
 namespace statlin {
@@ -34,6 +41,7 @@ struct MonteCarloOptions {
   int outputs = 201;  // moment snapshots, uniform in t (steps must be a multiple of outputs - 1)
   long paths = 0;     // record the full state of samples 0 .. paths-1 at every snapshot
   StopFlag stop = nullptr;  // checked before every sample: once set, Interrupted
+  ProcessGroup group;       // the processes sharing the blocks (default: this one alone)
 };
 
 struct MonteCarloResult {
@@ -56,7 +64,11 @@ struct MonteCarloResult {
 
 // Throws InputError for bad options (samples < 2, threads < 1, steps not a
 // multiple of outputs - 1, paths outside 0 .. samples) and SolverError when a
-// sample leaves the finite numbers.
+// sample leaves the finite numbers. With a group of several processes it is
+// collective (every process calls it with the same arguments): it first
+// agrees with the group (GroupFailed if a process failed before), and an error
+// of a sample is thrown on every process (that of the lowest block, as with
+// one process).
 MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& law,
                                  const MonteCarloOptions& options);
 

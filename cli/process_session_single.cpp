@@ -1,0 +1,9 @@
+// The program built without MPI: one process.
+#include "cli/process_session.hpp"
+
+namespace statlin::cli {
+
+ProcessSession::ProcessSession(int&, char**&) {}
+ProcessSession::~ProcessSession() = default;
+
+}  // namespace statlin::cli
