@@ -44,3 +44,29 @@ add_test(NAME Install.OutOfTreeExample
   --cxx=${CMAKE_CXX_COMPILER} "--launcher=${CMAKE_CXX_COMPILER_LAUNCHER}"
   "--generator=${CMAKE_GENERATOR}")
 set_tests_properties(Install.OutOfTreeExample PROPERTIES TIMEOUT 900 COST 500 LABELS install)
+
+# The Monte Carlo on 2 (and 3) MPI processes against one, byte for byte, and
+# the exit status every process agrees on (tests/mpi/check_mpi.py; label mpi).
+# MPI.Solve writes the solutions the other cases sample.
+if(STATLIN_MPI AND MPIEXEC_EXECUTABLE)
+  set(STATLIN_MPI_WORK ${CMAKE_BINARY_DIR}/tests/mpi-work)
+  foreach(case solve mc-open-loop mc-feedback simulate bad-input write-error other-commands)
+    string(REPLACE "-" ";" words ${case})
+    set(name "")
+    foreach(word ${words})
+      string(SUBSTRING ${word} 0 1 first)
+      string(TOUPPER ${first} first)
+      string(SUBSTRING ${word} 1 -1 rest)
+      string(APPEND name ${first}${rest})
+    endforeach()
+    add_test(NAME MPI.${name}
+      COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/mpi/check_mpi.py
+      --bin $<TARGET_FILE:statlin> --mpiexec ${MPIEXEC_EXECUTABLE} --work ${STATLIN_MPI_WORK} ${case})
+    set_tests_properties(MPI.${name} PROPERTIES TIMEOUT 300 LABELS mpi RESOURCE_LOCK mpi_work)
+    if(case STREQUAL "solve")
+      set_tests_properties(MPI.${name} PROPERTIES FIXTURES_SETUP mpi_solutions)
+    else()
+      set_tests_properties(MPI.${name} PROPERTIES FIXTURES_REQUIRED mpi_solutions)
+    endif()
+  endforeach()
+endif()

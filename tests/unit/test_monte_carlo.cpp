@@ -6,11 +6,19 @@
 // tests/cli/test_monte_carlo.cpp and tests/regression/test_monte_carlo.cpp.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstring>
+#include <exception>
+#include <functional>
+#include <mutex>
+#include <optional>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/errors.hpp"
@@ -210,6 +218,155 @@ TEST(MonteCarlo, BitwiseIdenticalForAnyThreadCountPoweredDescent) {
     const auto other = run_with(*p.ocp, 20.0, law, 300, 100, 3, 1000, 11);
     for (int i = 0; i < 5; ++i) EXPECT_NE(other.final_mean(i), r1.final_mean(i)) << i;
   }
+}
+
+// ---- several processes (ProcessGroup) --------------------------------------------
+
+// K processes as K threads of this one: ProcessGroup's collectives on a shared
+// board, each a barrier of all K.
+class InProcessGroup {
+ public:
+  explicit InProcessGroup(int size) : size_(size), slots_(size) {}
+
+  statlin::ProcessGroup member(int rank) {
+    statlin::ProcessGroup g;
+    g.rank = rank;
+    g.size = size_;
+    g.all_gather = [this, rank](const std::vector<char>& mine) { return exchange(rank, mine); };
+    g.agree = [this, rank](int status) {
+      std::vector<char> mine(sizeof status);
+      std::memcpy(mine.data(), &status, sizeof status);
+      statlin::GroupOutcome outcome;
+      const auto all = exchange(rank, mine);
+      for (int r = 0; r < size_; ++r) {
+        int s = 0;
+        std::memcpy(&s, all[r].data(), sizeof s);
+        outcome.status = std::max(outcome.status, s);
+        if (s != 0 && outcome.first_rank < 0) outcome.first_rank = r;
+      }
+      return outcome;
+    };
+    return g;
+  }
+
+ private:
+  std::vector<std::vector<char>> exchange(int rank, const std::vector<char>& mine) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    const long round = round_;
+    slots_[rank] = mine;
+    if (++arrived_ == size_) {
+      everything_ = slots_;
+      arrived_ = 0;
+      ++round_;
+      changed_.notify_all();
+    } else {
+      changed_.wait(lock, [&] { return round_ != round; });
+    }
+    return everything_;
+  }
+
+  int size_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::vector<std::vector<char>> slots_, everything_;
+  int arrived_ = 0;
+  long round_ = 0;
+};
+
+// run_monte_carlo on every member of a group of `ranks`, each in its own
+// thread; what each returned, or the exception each threw.
+struct MemberRun {
+  std::optional<MonteCarloResult> result;
+  std::exception_ptr error;
+};
+std::vector<MemberRun> run_on_group(
+    const statlin::Ocp& ocp, double tf, const ControlLaw& law, const MonteCarloOptions& options,
+    int ranks, const std::function<void(int, MonteCarloOptions&)>& adjust = nullptr) {
+  InProcessGroup group(ranks);
+  std::vector<MemberRun> runs(ranks);
+  std::vector<std::thread> members;
+  for (int r = 0; r < ranks; ++r)
+    members.emplace_back([&, r] {
+      MonteCarloOptions o = options;
+      o.group = group.member(r);
+      if (adjust) adjust(r, o);
+      try {
+        runs[r].result = statlin::run_monte_carlo(ocp, tf, law, o);
+      } catch (...) {
+        runs[r].error = std::current_exception();
+      }
+    });
+  for (auto& m : members) m.join();
+  return runs;
+}
+
+TEST(MonteCarlo, BitwiseIdenticalOnAnyNumberOfProcesses) {
+  // 1001 samples: 63 blocks; 70 processes leave 7 without a block.
+  const auto p = statlin::load_problem("linear_oscillator", {});
+  const ControlLaw law = oscillator_control();
+  MonteCarloOptions o;
+  o.samples = 1001;
+  o.seed = 7;
+  o.steps = 400;
+  o.outputs = 9;
+  o.paths = 40;
+  const MonteCarloResult one = statlin::run_monte_carlo(*p.ocp, 2.0, law, o);
+  for (int ranks : {2, 3, 70})
+    for (int threads : {1, 2}) {
+      SCOPED_TRACE("ranks = " + std::to_string(ranks) + ", threads = " + std::to_string(threads));
+      o.threads = threads;
+      const auto runs = run_on_group(*p.ocp, 2.0, law, o, ranks);
+      for (int r = 0; r < ranks; ++r) {
+        ASSERT_FALSE(runs[r].error) << "rank " << r;
+        const MonteCarloResult& many = *runs[r].result;
+        expect_identical(one, many);
+        for (long i = 0; i < o.paths; ++i)
+          expect_bitwise_equal(one.path_states[i], many.path_states[i],
+                               "path " + std::to_string(i));
+        expect_bitwise_equal(one.path_control_norm, many.path_control_norm, "path control norm");
+        expect_bitwise_equal(one.control_norm_mean, many.control_norm_mean, "control norm mean");
+        EXPECT_EQ(many.options.group.size, ranks);
+      }
+    }
+}
+
+TEST(MonteCarlo, AnErrorOnOneProcessIsThrownOnEvery) {
+  // Rank 1 is interrupted in its first block (block 1); rank 0 completes its
+  // blocks. Both throw the interruption, as one process stopped at block 1 would.
+  const auto p = statlin::load_problem("linear_oscillator", {});
+  MonteCarloOptions o;
+  o.samples = 200;
+  o.steps = 40;
+  o.outputs = 5;
+  const std::atomic<bool> stop{true};
+  const auto runs = run_on_group(*p.ocp, 2.0, oscillator_control(), o, 2,
+                                 [&](int rank, MonteCarloOptions& options) {
+                                   if (rank == 1) options.stop = &stop;
+                                 });
+  for (int r = 0; r < 2; ++r) {
+    ASSERT_TRUE(runs[r].error) << "rank " << r;
+    EXPECT_THROW(std::rethrow_exception(runs[r].error), statlin::Interrupted) << "rank " << r;
+  }
+}
+
+TEST(MonteCarlo, AProcessThatFailedBeforeStopsTheOthers) {
+  // Rank 1 fails before the Monte Carlo and passes its status to the agreement
+  // the Monte Carlo starts with: rank 0 throws GroupFailed with that status.
+  const auto p = statlin::load_problem("linear_oscillator", {});
+  MonteCarloOptions o;
+  o.samples = 200;
+  o.steps = 40;
+  o.outputs = 5;
+  InProcessGroup group(2);
+  std::thread failed([&] { EXPECT_EQ(group.member(1).agree(2).first_rank, 1); });
+  o.group = group.member(0);
+  try {
+    statlin::run_monte_carlo(*p.ocp, 2.0, oscillator_control(), o);
+    ADD_FAILURE() << "no GroupFailed";
+  } catch (const statlin::GroupFailed& e) {
+    EXPECT_EQ(e.status, 2);
+  }
+  failed.join();
 }
 
 // ---- the random streams ----------------------------------------------------------
