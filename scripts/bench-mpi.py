@@ -2,7 +2,8 @@
 """Monte Carlo throughput of `statlin mc` on 1 and 2 MPI processes (1 thread
 each), in one run: sample-steps per second from the sampling's wall time
 (mc.json `wall_s`, on rank 0: the simulation and the exchange of the blocks)
-and the 2 / 1 ratio. Also checks that both runs wrote the same bytes.
+and the 2 / 1 ratio; beside them 1 process of 2 threads, the same two cores
+without MPI. Also checks that every run wrote the same mc.json.
 
     /usr/bin/python3 scripts/bench-mpi.py BUILD_DIR [--samples N] [--steps S] [--repetitions R]
 
@@ -39,33 +40,34 @@ def main():
         subprocess.run([statlin, "solve", "powered_descent_open_loop", "--nodes", "30", "--out",
                         os.path.dirname(solution)], check=True, capture_output=True)
     print(f"nproc {os.cpu_count()}, load average before {os.getloadavg()}")
-    print(f"statlin mc: {args.samples} samples x {args.steps} steps, 1 thread per process, "
-          f"{args.repetitions} repetitions, alternating 1 and 2 processes")
-    rates = {1: [], 2: []}
+    layouts = [(1, 1), (2, 1), (1, 2)]  # (processes, threads each)
+    print(f"statlin mc: {args.samples} samples x {args.steps} steps, {args.repetitions} "
+          f"repetitions, the layouts {layouts} (processes, threads) in turn")
+    rates = {layout: [] for layout in layouts}
     outputs = {}
     for rep in range(args.repetitions):
-        for ranks in (1, 2):
-            out = os.path.join(work, f"out-{ranks}")
+        for ranks, threads in layouts:
+            out = os.path.join(work, f"out-{ranks}x{threads}")
             shutil.rmtree(out, ignore_errors=True)
             cmd = [args.mpiexec, "--oversubscribe", "-n", str(ranks), statlin, "mc", solution,
-                   "--samples", str(args.samples), "--steps", str(args.steps), "--threads", "1",
-                   "--seed", "1", "--out", out]
+                   "--samples", str(args.samples), "--steps", str(args.steps), "--threads",
+                   str(threads), "--seed", "1", "--out", out]
             subprocess.run(cmd, check=True, capture_output=True, env=env)
             with open(os.path.join(out, "mc.json")) as f:
                 mc = json.load(f)
-            rates[ranks].append(args.samples * args.steps / mc["wall_s"])
+            rates[(ranks, threads)].append(args.samples * args.steps / mc["wall_s"])
             for k in ("wall_s", "threads", "ranks"):
                 mc.pop(k)
-            outputs[ranks] = mc
+            outputs[(ranks, threads)] = mc
     print(f"load average after {os.getloadavg()}")
-    for ranks in (1, 2):
-        r = rates[ranks]
-        print(f"{ranks} process(es): median {statistics.median(r):.4g} sample-steps/s "
-              f"(min {min(r):.4g}, max {max(r):.4g})")
-    ratio = statistics.median(rates[2]) / statistics.median(rates[1])
-    print(f"ratio 2 / 1 processes: {ratio:.3f} (medians)")
-    if outputs[1] != outputs[2]:
-        sys.exit("the two runs' mc.json differ")
+    median = {layout: statistics.median(r) for layout, r in rates.items()}
+    for (ranks, threads), r in rates.items():
+        print(f"{ranks} process(es) x {threads} thread(s): median {median[(ranks, threads)]:.4g} "
+              f"sample-steps/s (min {min(r):.4g}, max {max(r):.4g})")
+    print(f"ratio 2 / 1 processes (1 thread each): {median[(2, 1)] / median[(1, 1)]:.3f} (medians)")
+    print(f"ratio 2 / 1 threads (1 process): {median[(1, 2)] / median[(1, 1)]:.3f} (medians)")
+    if any(outputs[layout] != outputs[(1, 1)] for layout in layouts):
+        sys.exit("the runs' mc.json differ")
 
 
 if __name__ == "__main__":
