@@ -1,0 +1,74 @@
+#!/usr/bin/env python3
+"""Monte Carlo throughput of `statlin mc` on 1 and 2 MPI processes (1 thread
+each), in one run: sample-steps per second from the sampling's wall time
+(mc.json `wall_s`, on rank 0: the simulation and the exchange of the blocks)
+and the 2 / 1 ratio; beside them 1 process of 2 threads, the same two cores
+without MPI. Also checks that every run wrote the same mc.json.
+
+    /usr/bin/python3 scripts/bench-mpi.py BUILD_DIR [--samples N] [--steps S] [--repetitions R]
+
+Solves Problem 5 (powered_descent_open_loop, 30 nodes) into BUILD_DIR/bench-mpi/
+first. Speed is reported, never asserted. The machine's load average is printed
+before and after: on a shared machine the figures move with it.
+"""
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("build")
+    ap.add_argument("--samples", type=int, default=4000)
+    ap.add_argument("--steps", type=int, default=10000)
+    ap.add_argument("--repetitions", type=int, default=5)
+    ap.add_argument("--mpiexec", default=shutil.which("mpiexec") or "mpiexec")
+    args = ap.parse_args()
+    statlin = os.path.join(args.build, "bin", "statlin")
+    work = os.path.join(args.build, "bench-mpi")
+    os.makedirs(work, exist_ok=True)
+    env = dict(os.environ)
+    env.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
+    env.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+    env.setdefault("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
+    solution = os.path.join(work, "p5", "solution.json")
+    if not os.path.exists(solution):
+        subprocess.run([statlin, "solve", "powered_descent_open_loop", "--nodes", "30", "--out",
+                        os.path.dirname(solution)], check=True, capture_output=True)
+    print(f"nproc {os.cpu_count()}, load average before {os.getloadavg()}")
+    layouts = [(1, 1), (2, 1), (1, 2)]  # (processes, threads each)
+    print(f"statlin mc: {args.samples} samples x {args.steps} steps, {args.repetitions} "
+          f"repetitions, the layouts {layouts} (processes, threads) in turn")
+    rates = {layout: [] for layout in layouts}
+    outputs = {}
+    for rep in range(args.repetitions):
+        for ranks, threads in layouts:
+            out = os.path.join(work, f"out-{ranks}x{threads}")
+            shutil.rmtree(out, ignore_errors=True)
+            cmd = [args.mpiexec, "--oversubscribe", "-n", str(ranks), statlin, "mc", solution,
+                   "--samples", str(args.samples), "--steps", str(args.steps), "--threads",
+                   str(threads), "--seed", "1", "--out", out]
+            subprocess.run(cmd, check=True, capture_output=True, env=env)
+            with open(os.path.join(out, "mc.json")) as f:
+                mc = json.load(f)
+            rates[(ranks, threads)].append(args.samples * args.steps / mc["wall_s"])
+            for k in ("wall_s", "threads", "ranks"):
+                mc.pop(k)
+            outputs[(ranks, threads)] = mc
+    print(f"load average after {os.getloadavg()}")
+    median = {layout: statistics.median(r) for layout, r in rates.items()}
+    for (ranks, threads), r in rates.items():
+        print(f"{ranks} process(es) x {threads} thread(s): median {median[(ranks, threads)]:.4g} "
+              f"sample-steps/s (min {min(r):.4g}, max {max(r):.4g})")
+    print(f"ratio 2 / 1 processes (1 thread each): {median[(2, 1)] / median[(1, 1)]:.3f} (medians)")
+    print(f"ratio 2 / 1 threads (1 process): {median[(1, 2)] / median[(1, 1)]:.3f} (medians)")
+    if any(outputs[layout] != outputs[(1, 1)] for layout in layouts):
+        sys.exit("the runs' mc.json differ")
+
+
+if __name__ == "__main__":
+    main()
