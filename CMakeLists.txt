@@ -20,6 +20,15 @@ option(STATLIN_NATIVE "Tune for this machine's CPU (-march=native)" OFF)
 if(STATLIN_NATIVE)
   add_compile_options(-march=native)
 endif()
+# Sanitizers, for a build of their own (`make sanitize`: build-sanitize/, the
+# unit and command-line tests), e.g. -DSTATLIN_SANITIZE=address,undefined. Any
+# undefined behaviour stops the program (no recovery), so a test fails on it.
+set(STATLIN_SANITIZE "" CACHE STRING "Sanitizers to build with (e.g. address,undefined), or empty")
+if(STATLIN_SANITIZE)
+  add_compile_options(-fsanitize=${STATLIN_SANITIZE} -fno-sanitize-recover=all
+    -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${STATLIN_SANITIZE})
+endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 # The static libraries are linked into the Python module (a shared object) too.

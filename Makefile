@@ -4,7 +4,7 @@ BUILD ?= build
 JOBS ?= $(shell nproc)
 STATLIN := $(BUILD)/bin/statlin
 
-.PHONY: all deps configure build test demo bench paper format clean
+.PHONY: all deps configure build test sanitize demo bench paper format clean
 
 all: build
 
@@ -19,6 +19,16 @@ build: configure
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+
+# The unit and command-line tests built with AddressSanitizer and
+# UndefinedBehaviorSanitizer, in a folder of their own (build-sanitize/): any
+# report fails its test.
+SANITIZE_BUILD ?= build-sanitize
+sanitize: deps
+	cmake -S . -B $(SANITIZE_BUILD) -DCMAKE_BUILD_TYPE=Release -DSTATLIN_SANITIZE=address,undefined \
+	  -DSTATLIN_BUILD_PYTHON=OFF -DSTATLIN_BUILD_BENCHMARKS=OFF -DSTATLIN_MPI=OFF
+	cmake --build $(SANITIZE_BUILD) -j $(JOBS) --target statlin statlin_unit_tests statlin_cli_tests
+	cd $(SANITIZE_BUILD) && ctest --output-on-failure -j $(JOBS) -L 'unit|cli'
 
 demo: build
 	./scripts/demo.sh $(STATLIN)
