@@ -78,8 +78,10 @@ HamiltonianData::HamiltonianData(const Ocp& ocp) {
   Huu.resize(nu, nu);
   Uz.resize(nu, nz);
   Ul.resize(nu, nz);
-  llt = Eigen::LLT<Eigen::MatrixXd>(nu);
-  chord_llt = Eigen::LLT<Eigen::MatrixXd>(nu);
+  // Sized by a first factorisation: Eigen's sizing constructor leaves the
+  // factorisation's status uninitialised (undefined behaviour to copy).
+  llt.compute(Eigen::MatrixXd::Identity(nu, nu));
+  chord_llt.compute(Eigen::MatrixXd::Identity(nu, nu));
   chord_active.assign(nu, 0);
   active.assign(nu, 0);
 }

@@ -32,13 +32,17 @@ def test_a_path_gives_its_table_and_solutions_as_the_cli_writes_them(tmp_path, c
     assert [s.cost["total"] for s in path.solutions] == list(path.table["cost"][accepted])
 
 
-def test_without_out_the_directory_is_temporary(tmp_path):
-    before = set(os.listdir(tempfile.gettempdir()))
+def test_without_out_the_directory_is_temporary(tmp_path, monkeypatch):
+    # A temporary folder of this test's own: other tests running at the same
+    # time create and remove theirs in the system's.
+    private = tmp_path / "tmp"
+    private.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(private))
     path = statlin.continue_path("linear_oscillator", "sigma_scale", 1.0, 1.5, **ARGS)
     assert path.dir is None and path.completed and len(path.solutions) == path.accepted + 1
     table, solutions = path
     assert table is path.table and solutions is path.solutions
-    assert set(os.listdir(tempfile.gettempdir())) <= before
+    assert os.listdir(private) == []
     # Its solutions outlive the directory.
     path.solutions[-1].save(tmp_path / "last")
     assert statlin.load(tmp_path / "last").config["sigma_scale"] == 1.5
