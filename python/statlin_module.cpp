@@ -15,8 +15,10 @@
 
 #include <atomic>
 #include <csignal>
+#include <cstdint>
 #include <filesystem>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -166,14 +168,34 @@ py::array_t<double> stds_of(const std::vector<Eigen::MatrixXd>& cov, int n) {
   return a;
 }
 
-py::dict cost_of(const CostSplit& c) {
-  py::dict d;
-  d["total"] = c.total;
-  d["fuel"] = c.fuel;
-  d["terminal_cov"] = c.terminal_cov;
-  d["running_cov"] = c.running_cov;
-  d["regularization"] = c.regularization;
-  return d;
+// A JSON value of the library's writers as the Python value json.loads gives.
+py::object python_of(const nlohmann::json& j) {
+  switch (j.type()) {
+    case nlohmann::json::value_t::null:
+      return py::none();
+    case nlohmann::json::value_t::boolean:
+      return py::bool_(j.get<bool>());
+    case nlohmann::json::value_t::number_integer:
+      return py::int_(j.get<std::int64_t>());
+    case nlohmann::json::value_t::number_unsigned:
+      return py::int_(j.get<std::uint64_t>());
+    case nlohmann::json::value_t::number_float:
+      return py::float_(j.get<double>());
+    case nlohmann::json::value_t::string:
+      return py::str(j.get<std::string>());
+    case nlohmann::json::value_t::array: {
+      py::list list;
+      for (const auto& v : j) list.append(python_of(v));
+      return std::move(list);
+    }
+    case nlohmann::json::value_t::object: {
+      py::dict dict;
+      for (const auto& [key, v] : j.items()) dict[py::str(key)] = python_of(v);
+      return std::move(dict);
+    }
+    default:
+      throw std::logic_error("python_of: a JSON value without a Python counterpart");
+  }
 }
 
 // ---- solve -------------------------------------------------------------------------
@@ -191,16 +213,9 @@ struct Solved {
     d["scheme"] = s.scheme;
     d["converged"] = s.summary.converged;
     d["tf"] = s.tf;
-    d["cost"] = cost_of(s.cost);
-    py::dict summary;
-    summary["solver"] = s.summary.solver;
-    summary["termination"] = s.summary.termination;
-    summary["iterations"] = s.summary.iterations;
-    summary["wall_s"] = s.summary.wall_s;
-    summary["function_eval_s"] = s.summary.function_eval_s;
-    summary["objective"] = s.summary.objective;
-    summary["constraint_violation"] = s.summary.constraint_violation;
-    summary["dual_infeasibility"] = s.summary.dual_infeasibility;
+    // The keys of solution.json's blocks (their writers), and the reports.
+    d["cost"] = python_of(cost_json(s.cost));
+    py::dict summary = python_of(summary_json(s.summary)).cast<py::dict>();
     summary["report"] = s.summary.report();
     if (solution.indirect) summary["indirect_report"] = solution.indirect->summary.report();
     d["summary"] = summary;
@@ -486,13 +501,13 @@ PYBIND11_MODULE(_statlin, m) {
   m.def("solve", &solve_config);
   // The files of a solution read back, written again by the library's writer
   // (the directory, then each file atomically), with its messages.
-  m.def("write_files", [](const std::string& dir,
-                          const std::vector<std::pair<std::string, std::string>>& files) {
-    py::gil_scoped_release release;
-    ensure_directory(dir);
-    for (const auto& [name, text] : files)
-      write_file_atomically((std::filesystem::path(dir) / name).string(), text);
-  });
+  m.def("write_files",
+        [](const std::string& dir, const std::vector<std::pair<std::string, std::string>>& files) {
+          py::gil_scoped_release release;
+          ensure_directory(dir);
+          for (const auto& [name, text] : files)
+            write_file_atomically((std::filesystem::path(dir) / name).string(), text);
+        });
   m.def("read_solution", &read_solution_file);
 
   py::class_<Simulated>(m, "Simulated")

@@ -403,11 +403,14 @@ class _FileMark:
 
 
 class _SolutionPath:
-    """A solution's file for the library: its own, or a temporary copy."""
+    """A solution's file for the library: its own, or a temporary copy (path
+    None for no solution)."""
 
     def __init__(self, solution):
         self._tmp = None
-        if isinstance(solution, Solution):
+        if solution is None:
+            self.path, self.recorded = None, False
+        elif isinstance(solution, Solution):
             if solution._file is not None and solution._file.unchanged():
                 self.path, self.recorded = solution._file.path, True
             else:
@@ -444,12 +447,10 @@ def solve(config, method="direct", nodes=None, init=None, threads=1, **options):
             raise ValueError(f"nodes must be positive, not {args.nodes}")
     args.threads = _int("threads", threads)
     _set_options(args, options, _SOLVE_OPTIONS, "solve")
-    if init is None:
-        handle = _statlin.solve(cfg._spec, args)
-    else:
-        with _SolutionPath(init) as start:
+    with _SolutionPath(init) as start:
+        if start.path is not None:
             args.init = start.path
-            handle = _statlin.solve(cfg._spec, args)
+        handle = _statlin.solve(cfg._spec, args)
     solution = Solution(handle.data(), handle=handle)
     if not solution.converged:
         what = "the shooting" if solution.method == "indirect" else "the NLP"
@@ -676,14 +677,10 @@ def continue_path(config, key, start, stop, method="indirect", out=None, init=No
         else:
             opts.config = cfg._spec.source
         opts.overrides = list(cfg._spec.overrides)
-        start_file = _SolutionPath(init) if init is not None else None
-        try:
-            if start_file is not None:
-                opts.init = start_file.path
+        with _SolutionPath(init) as start:
+            if start.path is not None:
+                opts.init = start.path
             summary = _statlin.continue_path(opts)
-        finally:
-            if start_file is not None:
-                start_file.__exit__()
     except BaseException:
         # Refused (or interrupted) before the path began: take back what was
         # written for it. A path that wrote continuation.json keeps its files

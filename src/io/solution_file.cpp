@@ -19,6 +19,17 @@ nlohmann::json cost_json(const CostSplit& cost) {
           {"regularization", cost.regularization}};
 }
 
+nlohmann::json summary_json(const NlpSummary& summary) {
+  return {{"solver", summary.solver},
+          {"termination", summary.termination},
+          {"iterations", summary.iterations},
+          {"wall_s", summary.wall_s},
+          {"function_eval_s", summary.function_eval_s},
+          {"objective", summary.objective},
+          {"constraint_violation", summary.constraint_violation},
+          {"dual_infeasibility", summary.dual_infeasibility}};
+}
+
 nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& sol,
                              const SolutionChecks& checks, const std::string& problem,
                              const nlohmann::json& config, const std::string& config_toml) {
@@ -43,14 +54,7 @@ nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& sol,
   j["control_interpolation"] = sol.control_interpolation == Interpolation::piecewise_constant
                                    ? "piecewise-constant"
                                    : "piecewise-linear";
-  j["summary"] = {{"solver", sol.summary.solver},
-                  {"termination", sol.summary.termination},
-                  {"iterations", sol.summary.iterations},
-                  {"wall_s", sol.summary.wall_s},
-                  {"function_eval_s", sol.summary.function_eval_s},
-                  {"objective", sol.summary.objective},
-                  {"constraint_violation", sol.summary.constraint_violation},
-                  {"dual_infeasibility", sol.summary.dual_infeasibility}};
+  j["summary"] = summary_json(sol.summary);
   j["reintegration"] = {
       {"max_state_gap",
        std::isfinite(checks.max_state_gap) ? json(checks.max_state_gap) : json(nullptr)},

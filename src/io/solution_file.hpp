@@ -16,6 +16,8 @@ nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& solution,
 
 // The cost split as solution.json writes it (docs/file-formats.md).
 nlohmann::json cost_json(const CostSplit& cost);
+// The solver's summary as solution.json writes it ("summary").
+nlohmann::json summary_json(const NlpSummary& summary);
 
 std::string solution_trajectory_csv(const Ocp& ocp, const DirectSolution& solution);
 
