@@ -25,8 +25,11 @@ endif()
 # undefined behaviour stops the program (no recovery), so a test fails on it.
 set(STATLIN_SANITIZE "" CACHE STRING "Sanitizers to build with (e.g. address,undefined), or empty")
 if(STATLIN_SANITIZE)
+  # -O1, as the sanitizers' documentation advises: -O3 with instrumentation took
+  # 3.7 times longer to compile (direct/collocation.cpp: 308 s against 84 s),
+  # and the arithmetic is the same IEEE operations at either level.
   add_compile_options(-fsanitize=${STATLIN_SANITIZE} -fno-sanitize-recover=all
-    -fno-omit-frame-pointer -g)
+    -fno-omit-frame-pointer -g -O1)
   add_link_options(-fsanitize=${STATLIN_SANITIZE})
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

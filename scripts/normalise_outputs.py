@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """Compares two output trees file by file, byte for byte after removing what
 legitimately differs between runs: wall and evaluation times, timing reports,
-absolute paths (the trees' own roots).
+absolute paths (the trees' own roots, and with --roots two further folders
+each tree's files may name, e.g. the clones that wrote them).
 
-    /usr/bin/python3 scripts/normalise_outputs.py OLD_DIR NEW_DIR
+    /usr/bin/python3 scripts/normalise_outputs.py OLD_DIR NEW_DIR [--roots OLD_ROOT NEW_ROOT]
 """
 import csv
 import io
@@ -24,8 +25,10 @@ def strip_json(value):
     return value
 
 
-def normalise(path, root):
+def normalise(path, root, extra_root=None):
     text = open(path, errors="replace").read().replace(root, "ROOT")
+    if extra_root:
+        text = text.replace(extra_root, "ROOT")
     if path.endswith(".json") or text.lstrip().startswith("{"):
         try:
             return json.dumps(strip_json(json.loads(text)), sort_keys=True, indent=1)
@@ -52,12 +55,20 @@ def files(root):
 
 
 def main():
-    old, new = (os.path.abspath(p) for p in sys.argv[1:3])
+    args = sys.argv[1:]
+    roots = [None, None]
+    if "--roots" in args:
+        i = args.index("--roots")
+        roots = [os.path.abspath(p) for p in args[i + 1 : i + 3]]
+        del args[i : i + 3]
+    old, new = (os.path.abspath(p) for p in args[:2])
     a, b = files(old), files(new)
     bad = [f"only in old: {f}" for f in sorted(a - b)] + [f"only in new: {f}" for f in sorted(b - a)]
     same = 0
     for f in sorted(a & b):
-        if normalise(os.path.join(old, f), old) != normalise(os.path.join(new, f), new):
+        if normalise(os.path.join(old, f), old, roots[0]) != normalise(
+            os.path.join(new, f), new, roots[1]
+        ):
             bad.append(f"differs: {f}")
         else:
             same += 1

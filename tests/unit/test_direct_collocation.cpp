@@ -112,5 +112,16 @@ TEST(DirectCollocation, AnIpoptOptFileInTheWorkingDirectoryIsIgnored) {
   EXPECT_EQ((again.z - reference.z).cwiseAbs().maxCoeff(), 0.0);
 }
 
+// The cause of make paper's run-to-run differences (docs/studies/reproducibility.md):
+// MUMPS' automatic ordering (ICNTL(7) = 7) picks METIS (5) on the larger
+// feedback NLPs, and METIS orderings vary between runs (the same 150-node
+// solve of Problem 8 took 127 to 173 IPOPT iterations). Neither may be the
+// default; scripts/check-paper-reproducible.sh checks the whole paper.
+TEST(DirectCollocation, TheDefaultMumpsOrderingIsARepeatableOne) {
+  const int order = IpoptOptions{}.mumps_pivot_order;
+  EXPECT_NE(order, 5) << "METIS orderings vary from run to run";
+  EXPECT_NE(order, 7) << "MUMPS' automatic choice picks METIS on large NLPs";
+}
+
 }  // namespace
 }  // namespace statlin::testing
