@@ -158,7 +158,8 @@ target_include_directories(statlin_continuation PUBLIC $<BUILD_INTERFACE:${CMAKE
 target_link_libraries(statlin_continuation PUBLIC statlin_shooting statlin_direct
   PRIVATE ${STATLIN_WARNINGS})
 
-# ---- library entry points (studies/): solve, simulate, monte_carlo, continue_path, compare
+# ---- library entry points (studies/): solve, simulate, monte_carlo, continue_path, compare,
+# run_sweep
 add_library(statlin_studies
   studies/solve.cpp
   studies/compare.cpp
@@ -166,6 +167,7 @@ add_library(statlin_studies
   studies/solve_arguments.cpp
   studies/simulate.cpp
   studies/continue_path.cpp
+  studies/sweep.cpp
 )
 target_include_directories(statlin_studies PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>)
 target_link_libraries(statlin_studies PUBLIC statlin_problems statlin_direct statlin_shooting
@@ -173,7 +175,7 @@ target_link_libraries(statlin_studies PUBLIC statlin_problems statlin_direct sta
 
 # ---- command line (cli/) ------------------------------------------------------------
 add_executable(statlin cli/main.cpp cli/commands.cpp cli/accessibility_command.cpp
-  cli/continue_command.cpp cli/compare_command.cpp cli/pmp_command.cpp)
+  cli/continue_command.cpp cli/compare_command.cpp cli/pmp_command.cpp cli/sweep_command.cpp)
 if(STATLIN_MPI)
   # MPI first on the link line: Debian's sequential MUMPS (behind IPOPT) exports
   # stubs of MPI_Init, MPI_Comm_rank and MPI_Finalize, and the first library

@@ -20,5 +20,8 @@ Action add_accessibility_command(CLI::App& app);  // src/cli/accessibility_comma
 Action add_continue_command(CLI::App& app);       // src/cli/continue_command.cpp
 Action add_compare_command(CLI::App& app);        // src/cli/compare_command.cpp
 Action add_pmp_command(CLI::App& app);            // src/cli/pmp_command.cpp
+// `sweep` shares its points with the processes of `group`; each writes the
+// points it ran, rank 0 sweep.json and sweep.csv.
+Action add_sweep_command(CLI::App& app, const ProcessGroup& group);  // cli/sweep_command.cpp
 
 }  // namespace statlin::cli

@@ -2,7 +2,8 @@
 // Exit codes: 0 success, 1 a solver or integrator failed, 2 bad input.
 //
 // Under an MPI launcher every process runs the same command (only `mc` and
-// `simulate`, which share their Monte Carlo blocks); rank 0 prints and writes.
+// `simulate`, which share their Monte Carlo blocks, and `sweep`, which shares
+// its points); rank 0 prints.
 // Every process ends by agreeing on the exit status with the others: all exit
 // with the largest status, and only the lowest failing rank prints its error,
 // so that bad input, refused on every process, prints one line.
@@ -26,12 +27,14 @@ int main(int argc, char** argv) {
   auto continuation = statlin::cli::add_continue_command(app);
   auto compare = statlin::cli::add_compare_command(app);
   auto pmp = statlin::cli::add_pmp_command(app);
+  auto sweep = statlin::cli::add_sweep_command(app, group);
   int code = 2;
   std::string error;  // the one line this process prints if it fails
   try {
     app.parse(argc, argv);
-    if (group.size > 1 && !app.got_subcommand("mc") && !app.got_subcommand("simulate"))
-      throw statlin::InputError("only `mc` and `simulate` run on several processes (" +
+    if (group.size > 1 && !app.got_subcommand("mc") && !app.got_subcommand("simulate") &&
+        !app.got_subcommand("sweep"))
+      throw statlin::InputError("only `mc`, `simulate` and `sweep` run on several processes (" +
                                 std::to_string(group.size) + " here)");
     if (app.got_subcommand("problems")) code = problems();
     if (app.got_subcommand("simulate")) code = simulate();
@@ -41,6 +44,7 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("continue")) code = continuation();
     if (app.got_subcommand("compare")) code = compare();
     if (app.got_subcommand("pmp")) code = pmp();
+    if (app.got_subcommand("sweep")) code = sweep();
   } catch (const CLI::CallForHelp& e) {
     code = group.rank == 0 ? app.exit(e) : 0;
   } catch (const CLI::CallForAllHelp& e) {

@@ -4,6 +4,8 @@
 // here and only here, and only under a launcher: started directly, the program
 // is one process and never calls MPI. Built without MPI (STATLIN_MPI off), the
 // program is always one process.
+#include <memory>
+
 #include "montecarlo/process_group.hpp"
 
 namespace statlin::cli {
@@ -20,6 +22,10 @@ class ProcessSession {
  private:
   ProcessGroup group_;
   bool mpi_ = false;
+  // What MPI hands out and takes back at the end (the window of
+  // group_.next_ticket), defined beside the MPI code so that this header has none.
+  struct MpiState;
+  std::unique_ptr<MpiState> state_;
 };
 
 }  // namespace statlin::cli

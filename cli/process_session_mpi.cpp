@@ -56,6 +56,10 @@ GroupOutcome agree(int status, int rank, int size) {
 
 }  // namespace
 
+struct ProcessSession::MpiState {
+  MPI_Win window = MPI_WIN_NULL;
+};
+
 ProcessSession::ProcessSession(int& argc, char**& argv) {
   if (!started_by_an_mpi_launcher()) return;
   // Only the main thread calls MPI; the Monte Carlo's threads do not.
@@ -74,10 +78,36 @@ ProcessSession::ProcessSession(int& argc, char**& argv) {
   const int size = group_.size, rank = group_.rank;
   group_.all_gather = [size](const std::vector<char>& mine) { return all_gather(mine, size); };
   group_.agree = [rank, size](int status) { return agree(status, rank, size); };
+  // The shared counter: one long long in a window on rank 0, taken by
+  // MPI_Fetch_and_op (atomic among the processes) under a passive-target lock,
+  // so that rank 0 need not be in MPI while another takes a ticket (on one
+  // node Open MPI's osc/sm is plain shared memory; across nodes the RDMA
+  // components do it in the network).
+  state_ = std::make_unique<MpiState>();
+  long long* counter = nullptr;
+  MPI_Win_allocate(rank == 0 ? static_cast<MPI_Aint>(sizeof(long long)) : 0, sizeof(long long),
+                   MPI_INFO_NULL, MPI_COMM_WORLD, &counter, &state_->window);
+  if (rank == 0) {
+    MPI_Win_lock(MPI_LOCK_EXCLUSIVE, 0, 0, state_->window);
+    *counter = 0;
+    MPI_Win_unlock(0, state_->window);
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+  MPI_Win window = state_->window;
+  group_.next_ticket = [window] {
+    const long long one = 1;
+    long long ticket = 0;
+    MPI_Win_lock(MPI_LOCK_SHARED, 0, 0, window);
+    MPI_Fetch_and_op(&one, &ticket, MPI_LONG_LONG, 0, 0, MPI_SUM, window);
+    MPI_Win_unlock(0, window);
+    return ticket;
+  };
 }
 
 ProcessSession::~ProcessSession() {
-  if (mpi_) MPI_Finalize();
+  if (!mpi_) return;
+  if (state_ && state_->window != MPI_WIN_NULL) MPI_Win_free(&state_->window);
+  MPI_Finalize();
 }
 
 }  // namespace statlin::cli

@@ -3,6 +3,8 @@
 
 namespace statlin::cli {
 
+struct ProcessSession::MpiState {};
+
 ProcessSession::ProcessSession(int&, char**&) {}
 ProcessSession::~ProcessSession() = default;
 

@@ -29,6 +29,7 @@
 #include "io/solution_file.hpp"
 #include "problems/registry.hpp"
 #include "studies/continue_path.hpp"
+#include "studies/sweep.hpp"
 #include "studies/simulate.hpp"
 #include "studies/solution_files.hpp"
 #include "studies/solve_arguments.hpp"
@@ -383,6 +384,21 @@ py::dict continue_config(ContinuePathOptions options) {
   return d;
 }
 
+// ---- sweep ---------------------------------------------------------------------------
+
+py::dict sweep_config(SweepOptions options) {
+  const SweepSummary summary = interruptible([&](StopFlag stop) {
+    options.stop = stop;
+    return run_sweep(options);
+  });
+  py::dict d;
+  d["points"] = summary.rows.size();
+  d["computed"] = summary.computed;
+  d["resumed"] = summary.resumed;
+  d["dir"] = summary.dir.string();
+  return d;
+}
+
 }  // namespace
 
 }  // namespace statlin::python
@@ -491,6 +507,33 @@ PYBIND11_MODULE(_statlin, m) {
       .def_readwrite("mc_threads", &ContinuePathOptions::mc_threads)
       .def_readwrite("overrides", &ContinuePathOptions::overrides)
       .def_readwrite("threads", &ContinuePathOptions::threads);
+
+  py::class_<SweepOptions>(m, "SweepOptions")
+      .def(py::init<>())
+      .def_readwrite("config", &SweepOptions::config)
+      .def_readwrite("overrides", &SweepOptions::overrides)
+      .def_property(
+          "grid",
+          [](const SweepOptions& o) {
+            std::vector<std::pair<std::string, std::vector<std::string>>> g;
+            for (const auto& a : o.grid) g.emplace_back(a.key, a.values);
+            return g;
+          },
+          [](SweepOptions& o,
+             const std::vector<std::pair<std::string, std::vector<std::string>>>& g) {
+            o.grid.clear();
+            for (const auto& [key, values] : g) o.grid.push_back(SweepAxis{key, values});
+          })
+      .def_readwrite("solve", &SweepOptions::solve)
+      .def_readwrite("along_key", &SweepOptions::along_key)
+      .def_readwrite("along_from", &SweepOptions::along_from)
+      .def_readwrite("along_to", &SweepOptions::along_to)
+      .def_readwrite("mc_samples", &SweepOptions::mc_samples)
+      .def_readwrite("mc_seed", &SweepOptions::mc_seed)
+      .def_readwrite("mc_threads", &SweepOptions::mc_threads)
+      .def_readwrite("out", &SweepOptions::out)
+      .def_readwrite("resume", &SweepOptions::resume);
+  m.def("sweep", &sweep_config);
 
   py::class_<Solved>(m, "Solved")
       .def("data", &Solved::data)

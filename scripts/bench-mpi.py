@@ -5,19 +5,65 @@ each), in one run: sample-steps per second from the sampling's wall time
 and the 2 / 1 ratio; beside them 1 process of 2 threads, the same two cores
 without MPI. Also checks that every run wrote the same mc.json.
 
+Then (unless --no-sweep) a sweep of 8 points, `statlin sweep` on 1 and 2
+processes in turn: the wall time of the whole command (start-up, every
+point, sweep.csv) and the 1 / 2 ratio of the medians (the speed-up), and a
+check that both wrote the same sweep.csv but for its wall_s column.
+
     /usr/bin/python3 scripts/bench-mpi.py BUILD_DIR [--samples N] [--steps S] [--repetitions R]
+                                         [--no-sweep] [--no-mc]
 
 Solves Problem 5 (powered_descent_open_loop, 30 nodes) into BUILD_DIR/bench-mpi/
 first. Speed is reported, never asserted. The machine's load average is printed
 before and after: on a shared machine the figures move with it.
 """
 import argparse
+import csv
 import json
 import os
 import shutil
 import statistics
 import subprocess
 import sys
+import time
+
+# The sweep: the double integrator with a free final time on 400 nodes, 8
+# values of the time weight (the optimal tf = (18/c)^(1/4) moves with it, so
+# the points take different IPOPT iteration counts).
+SWEEP = ["double_integrator", "--set", "tf_free=true", "--nodes", "400", "--grid",
+         "time_weight=0.25,0.5,1,2,4,8,16,32"]
+
+
+def without_wall(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    i = rows[0].index("wall_s")
+    return [r[:i] + r[i + 1:] for r in rows]
+
+
+def bench_sweep(args, statlin, work, env):
+    print(f"statlin sweep {' '.join(SWEEP)}: {args.repetitions} repetitions, 1 and 2 processes "
+          "in turn")
+    walls = {1: [], 2: []}
+    tables = {}
+    for rep in range(args.repetitions):
+        for ranks in (1, 2):
+            out = os.path.join(work, f"sweep-{ranks}")
+            shutil.rmtree(out, ignore_errors=True)
+            cmd = [args.mpiexec, "--oversubscribe", "-n", str(ranks), statlin, "sweep"] + SWEEP + \
+                ["--out", out]
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True, env=env)
+            walls[ranks].append(time.perf_counter() - t0)
+            tables[ranks] = without_wall(os.path.join(out, "sweep.csv"))
+    print(f"load average after {os.getloadavg()}")
+    median = {r: statistics.median(w) for r, w in walls.items()}
+    for r, w in walls.items():
+        print(f"sweep of 8 points on {r} process(es): median {median[r]:.3g} s "
+              f"(min {min(w):.3g}, max {max(w):.3g})")
+    print(f"speed-up 1 / 2 processes (wall of the sweep): {median[1] / median[2]:.3f} (medians)")
+    if tables[1] != tables[2]:
+        sys.exit("the sweeps' sweep.csv differ")
 
 
 def main():
@@ -27,6 +73,8 @@ def main():
     ap.add_argument("--steps", type=int, default=10000)
     ap.add_argument("--repetitions", type=int, default=5)
     ap.add_argument("--mpiexec", default=shutil.which("mpiexec") or "mpiexec")
+    ap.add_argument("--no-sweep", action="store_true")
+    ap.add_argument("--no-mc", action="store_true")
     args = ap.parse_args()
     statlin = os.path.join(args.build, "bin", "statlin")
     work = os.path.join(args.build, "bench-mpi")
@@ -35,11 +83,18 @@ def main():
     env.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
     env.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
     env.setdefault("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
+    print(f"nproc {os.cpu_count()}, load average before {os.getloadavg()}")
+    if not args.no_mc:
+        bench_mc(args, statlin, work, env)
+    if not args.no_sweep:
+        bench_sweep(args, statlin, work, env)
+
+
+def bench_mc(args, statlin, work, env):
     solution = os.path.join(work, "p5", "solution.json")
     if not os.path.exists(solution):
         subprocess.run([statlin, "solve", "powered_descent_open_loop", "--nodes", "30", "--out",
                         os.path.dirname(solution)], check=True, capture_output=True)
-    print(f"nproc {os.cpu_count()}, load average before {os.getloadavg()}")
     layouts = [(1, 1), (2, 1), (1, 2)]  # (processes, threads each)
     print(f"statlin mc: {args.samples} samples x {args.steps} steps, {args.repetitions} "
           f"repetitions, the layouts {layouts} (processes, threads) in turn")

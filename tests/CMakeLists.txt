@@ -70,3 +70,23 @@ if(STATLIN_MPI AND MPIEXEC_EXECUTABLE)
     endif()
   endforeach()
 endif()
+
+# `statlin sweep` on the double integrator against four separate solves, a
+# failing point, a killed sweep resumed, bad input; with MPI also 2 ranks
+# against 1, bad input on 2 ranks and a rank killed mid-sweep
+# (tests/sweep/check_sweep.py; labels cli and mpi).
+set(STATLIN_SWEEP_WORK ${CMAKE_BINARY_DIR}/tests/sweep-work)
+set(sweep_cases same-as-solve failing-point resume bad-input)
+if(STATLIN_MPI AND MPIEXEC_EXECUTABLE)
+  list(APPEND sweep_cases mpi-same mpi-bad-input mpi-rank-dies)
+endif()
+foreach(case ${sweep_cases})
+  add_test(NAME Sweep.${case}
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/sweep/check_sweep.py
+    --bin $<TARGET_FILE:statlin> --mpiexec "${MPIEXEC_EXECUTABLE}" --work ${STATLIN_SWEEP_WORK} ${case})
+  if(case MATCHES "^mpi")
+    set_tests_properties(Sweep.${case} PROPERTIES TIMEOUT 300 LABELS mpi)
+  else()
+    set_tests_properties(Sweep.${case} PROPERTIES TIMEOUT 300 LABELS cli)
+  endif()
+endforeach()

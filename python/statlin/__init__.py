@@ -27,6 +27,7 @@ from ._api import (
     problems,
     simulate,
     solve,
+    sweep,
 )
 
 __all__ = [
@@ -46,4 +47,5 @@ __all__ = [
     "problems",
     "simulate",
     "solve",
+    "sweep",
 ]

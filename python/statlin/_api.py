@@ -704,3 +704,112 @@ def continue_path(config, key, start, stop, method="indirect", out=None, init=No
     finally:
         if not keep:
             shutil.rmtree(dir, ignore_errors=True)
+
+
+# ---- sweep -------------------------------------------------------------------------------
+
+
+def _read_sweep_csv(file):
+    """sweep.csv as columns: numbers as float arrays (nan where a point has no
+    value), `point` as integers, `status` and `reason` as lists of strings,
+    and a grid column as floats when every value is a number, else strings
+    (as given)."""
+    with open(file, newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    table = {}
+    for i, name in enumerate(header):
+        column = [r[i] for r in body]
+        if name in ("status", "reason"):
+            table[name] = column
+            continue
+        try:
+            values = np.array([float(v) for v in column])
+        except ValueError:
+            table[name] = column
+            continue
+        table[name] = values.astype(int) if name == "point" else values
+    return table
+
+
+def sweep(config=None, grid=None, method="direct", nodes=None, threads=1, along=None, mc_samples=0,
+          mc_seed=1, mc_threads=1, out=None, resume=None, **options):
+    """Solves `config` at every point of `grid` (`statlin sweep`): a dict of
+    config keys to lists of values (each applied as an override; the Cartesian
+    product, the last key varying fastest). method, nodes, threads and options
+    (those of solve()) say how each point is solved; along: (key, from, to), a
+    continuation path from each point's solution at key = from to key = to;
+    mc_samples: a Monte Carlo of each converged point's final solution; out: a
+    directory to keep the files in (default: a temporary one, removed); resume:
+    the directory of an interrupted sweep to complete (its stored arguments;
+    the others are ignored). Returns the table of sweep.csv: a dict of its
+    columns (see _read_sweep_csv), one entry per point. A point that fails is a
+    row with its status and reason, not an exception."""
+    opts = _statlin.SweepOptions()
+    if resume is not None:
+        opts.resume = os.path.abspath(_path("resume", resume))
+        if out is not None:
+            opts.out = os.path.abspath(_path("out", out))
+        summary = _statlin.sweep(opts)
+        return _read_sweep_csv(os.path.join(summary["dir"], "sweep.csv"))
+    cfg = _as_config(config)
+    if not isinstance(grid, collections.abc.Mapping) or len(grid) == 0:
+        raise ValueError(f"grid must be a non-empty dict of key: [values], not {grid!r}")
+    axes = []
+    for key, values in grid.items():
+        _str("grid key", key)
+        if isinstance(values, (str, bytes)) or not isinstance(values, collections.abc.Iterable):
+            values = [values]
+        values = [_toml_value(key, v) for v in values]
+        if not values:
+            raise ValueError(f"--grid {key}: no values")
+        axes.append((key, values))
+    args = _statlin.SolveArguments()
+    args.method = _str("method", method)
+    if nodes is not None:
+        args.nodes = _int("nodes", nodes)
+        if args.nodes < 1:
+            raise ValueError(f"nodes must be positive, not {args.nodes}")
+    args.threads = _int("threads", threads)
+    _set_options(args, options, _SOLVE_OPTIONS, "sweep")
+    opts.solve = args
+    opts.grid = axes
+    if along is not None:
+        if isinstance(along, (str, bytes)) or len(along) != 3:
+            raise ValueError(f"along must be (key, from, to), not {along!r}")
+        opts.along_key = _str("along key", along[0])
+        opts.along_from = _float("along from", along[1])
+        opts.along_to = _float("along to", along[2])
+    opts.mc_samples = _int("mc_samples", mc_samples, _INT64)
+    opts.mc_seed = _int("mc_seed", mc_seed, _INT64)
+    opts.mc_threads = _int("mc_threads", mc_threads)
+    keep = out is not None
+    if keep and _path("out", out) == "":
+        raise ValueError("sweep: --out is required")
+    dir = os.path.abspath(_path("out", out)) if keep else tempfile.mkdtemp(prefix="statlin-sweep-")
+    config_file = None
+    created = keep and not os.path.lexists(dir)
+    try:
+        opts.out = dir
+        if cfg._spec.is_toml:
+            # The sweep reads its config from a file (sweep.json records it).
+            config_file = os.path.join(dir, "config.toml")
+            _statlin.write_files(dir, [("config.toml", cfg._spec.source)])
+            opts.config = config_file
+        else:
+            opts.config = cfg._spec.source
+        opts.overrides = list(cfg._spec.overrides)
+        summary = _statlin.sweep(opts)
+        return _read_sweep_csv(os.path.join(summary["dir"], "sweep.csv"))
+    except BaseException:
+        # Refused before the sweep began: take back what was written for it. A
+        # sweep that wrote sweep.json keeps its files (`resume=`).
+        if keep and not os.path.exists(os.path.join(dir, "sweep.json")):
+            if config_file is not None and os.path.isfile(config_file):
+                os.remove(config_file)
+            if created and os.path.isdir(dir) and not os.listdir(dir):
+                os.rmdir(dir)
+        raise
+    finally:
+        if not keep:
+            shutil.rmtree(dir, ignore_errors=True)

@@ -1,8 +1,9 @@
 #pragma once
-// The processes that run one Monte Carlo together (the ranks of an MPI job):
-// two collective operations that the library calls and a transport implements
-// (the program's, cli/process_session.hpp, on MPI). The default is one process,
-// which exchanges nothing and never calls either.
+// The processes that run one Monte Carlo or one sweep together (the ranks of
+// an MPI job): two collective operations and a shared counter that the library
+// calls and a transport implements (the program's, cli/process_session.hpp, on
+// MPI). The default is one process, which exchanges nothing and never calls
+// any of them.
 //
 // Collective means that every process of the group makes the same sequence of
 // calls. A process that fails outside a collective (bad input, a failed write)
@@ -28,6 +29,11 @@ struct ProcessGroup {
   std::function<std::vector<std::vector<char>>(const std::vector<char>&)> all_gather;
   // Every process passes its status (0: fine); every process gets the outcome.
   std::function<GroupOutcome(int status)> agree;
+  // Not collective: a counter the processes share, starting at 0 for the
+  // program's run; each call returns the next value, never one that any
+  // process got before (the sweep's dynamic scheduling: a process that is
+  // done with a point takes the next one). Empty: the caller counts alone.
+  std::function<long long()> next_ticket;
 };
 
 // Thrown where a collective learns that another process failed before it
