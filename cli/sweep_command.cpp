@@ -26,7 +26,8 @@ Action add_sweep_command(CLI::App& app, const ProcessGroup& group) {
   cmd->add_option("config", o.config, "built-in problem name or TOML file");
   cmd->add_option("--grid", a->grid,
                   "key=v1,v2,... (repeatable: the Cartesian product, the last --grid varying "
-                  "fastest); each value applied as --set key=value");
+                  "fastest); each value applied as --set key=value")
+      ->allow_extra_args(false);  // one axis per --grid: CONFIG after it stays CONFIG
   cmd->add_option("--method", o.solve.method,
                   "direct | indirect | multiple-shooting | single-shooting (with --along: direct "
                   "or indirect)");
@@ -49,7 +50,8 @@ Action add_sweep_command(CLI::App& app, const ProcessGroup& group) {
                   "Monte Carlo samples of each converged point's final solution (0: none)");
   cmd->add_option("--mc-seed", o.mc_seed, "Monte Carlo seed");
   cmd->add_option("--mc-threads", o.mc_threads, "Monte Carlo threads");
-  cmd->add_option("--set", o.overrides, "override a config key for every point: key=value");
+  cmd->add_option("--set", o.overrides, "override a config key for every point: key=value")
+      ->allow_extra_args(false);
   cmd->add_option("--resume", o.resume,
                   "complete the interrupted sweep in DIR (its stored arguments; the complete "
                   "points are kept)");

@@ -29,10 +29,10 @@
 #include "io/solution_file.hpp"
 #include "problems/registry.hpp"
 #include "studies/continue_path.hpp"
-#include "studies/sweep.hpp"
 #include "studies/simulate.hpp"
 #include "studies/solution_files.hpp"
 #include "studies/solve_arguments.hpp"
+#include "studies/sweep.hpp"
 
 namespace py = pybind11;
 

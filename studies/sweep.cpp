@@ -72,7 +72,9 @@ std::vector<std::string> point_overrides(const SweepOptions& o,
   return ov;
 }
 
-bool along(const SweepOptions& o) { return !o.along_key.empty(); }
+bool along(const SweepOptions& o) {
+  return !o.along_key.empty();
+}
 
 fs::path point_dir(const SweepOptions& o, long k) {
   return fs::path(o.out) / ("point-" + std::to_string(k));
@@ -85,10 +87,18 @@ ProblemInstance validated(const SweepOptions& o) {
   if (o.out.empty()) throw InputError("sweep: --out is required");
   if (o.grid.empty()) throw InputError("sweep: --grid key=v1,v2,... is required");
   const ProblemInstance base = load_problem(o.config, o.overrides);
+  if (along(o)) {
+    const auto& c = base.entry.continuable;
+    if (std::find(c.begin(), c.end(), o.along_key) == c.end()) {
+      std::string list;
+      for (const auto& k : c) list += (list.empty() ? "" : ", ") + k;
+      throw InputError("--along '" + o.along_key + "' is not continuable for " + base.entry.name +
+                       " (continuable: " + (list.empty() ? "none" : list) + ")");
+    }
+  }
   std::vector<std::string> seen;
   for (const auto& axis : o.grid) {
-    if (axis.key.empty() || axis.values.empty())
-      throw InputError("--grid: expected key=v1,v2,...");
+    if (axis.key.empty() || axis.values.empty()) throw InputError("--grid: expected key=v1,v2,...");
     if (std::find(seen.begin(), seen.end(), axis.key) != seen.end())
       throw InputError("--grid: key '" + axis.key + "' given twice");
     seen.push_back(axis.key);
@@ -115,13 +125,6 @@ ProblemInstance validated(const SweepOptions& o) {
   mc.threads = o.mc_threads;
   monte_carlo_options(mc);
   if (!along(o)) return base;
-  const auto& c = base.entry.continuable;
-  if (std::find(c.begin(), c.end(), o.along_key) == c.end()) {
-    std::string list;
-    for (const auto& k : c) list += (list.empty() ? "" : ", ") + k;
-    throw InputError("--along '" + o.along_key + "' is not continuable for " + base.entry.name +
-                     " (continuable: " + (list.empty() ? "none" : list) + ")");
-  }
   if (!std::isfinite(o.along_from) || !std::isfinite(o.along_to))
     throw InputError("--along: from and to must be finite numbers");
   if (o.solve.method != "direct" && o.solve.method != "indirect")
@@ -173,6 +176,7 @@ SweepRow run_point(const SweepOptions& o, long k, std::size_t nx) {
   fs::remove_all(dir);
   SweepRow row;
   row.index = k;
+  row.rank = o.group.rank;
   row.values = point_values(o.grid, k);
   row.std.assign(nx, std::nan(""));
   try {
@@ -218,7 +222,8 @@ SweepRow run_point(const SweepOptions& o, long k, std::size_t nx) {
       a.samples = o.mc_samples;
       a.seed = o.mc_seed;
       a.threads = o.mc_threads;
-      const MonteCarloStudy study = monte_carlo(final_file.string(), monte_carlo_options(a, o.stop));
+      const MonteCarloStudy study =
+          monte_carlo(final_file.string(), monte_carlo_options(a, o.stop));
       write_monte_carlo_files(dir, study);
       row.mc_max_rel_err_mean = study.json.at("max_rel_err_mean").get<double>();
       row.mc_max_rel_err_cov = study.json.at("max_rel_err_cov").get<double>();
@@ -310,10 +315,9 @@ nlohmann::json sweep_arguments_json(const SweepOptions& o) {
   j["overrides"] = o.overrides;
   j["grid"] = o.grid;
   j["solve"] = o.solve;
-  j["along"] = along(o) ? nlohmann::json{{"key", o.along_key},
-                                         {"from", o.along_from},
-                                         {"to", o.along_to}}
-                        : nlohmann::json(nullptr);
+  j["along"] =
+      along(o) ? nlohmann::json{{"key", o.along_key}, {"from", o.along_from}, {"to", o.along_to}}
+               : nlohmann::json(nullptr);
   j["mc_samples"] = o.mc_samples;
   j["mc_seed"] = o.mc_seed;
   j["mc_threads"] = o.mc_threads;
@@ -366,7 +370,8 @@ nlohmann::json to_json(const SweepRow& r) {
           {"iterations", number_json(r.iterations)},
           {"wall_s", r.wall_s},
           {"mc_max_rel_err_mean", number_json(r.mc_max_rel_err_mean)},
-          {"mc_max_rel_err_cov", number_json(r.mc_max_rel_err_cov)}};
+          {"mc_max_rel_err_cov", number_json(r.mc_max_rel_err_cov)},
+          {"rank", r.rank}};
 }
 
 SweepRow sweep_row_from_json(const nlohmann::json& j) {
@@ -388,12 +393,13 @@ SweepRow sweep_row_from_json(const nlohmann::json& j) {
   r.wall_s = json_number(j.at("wall_s"));
   r.mc_max_rel_err_mean = json_number(j.at("mc_max_rel_err_mean"));
   r.mc_max_rel_err_cov = json_number(j.at("mc_max_rel_err_cov"));
+  r.rank = j.value("rank", 0);
   return r;
 }
 
 std::string format_sweep_csv(const SweepSummary& s) {
   std::string out = "point";
-  for (const auto& k : s.keys) out += "," + csv_field(k);
+  for (const auto& k : s.keys) out += "," + csv_field("grid." + k);
   out += ",status,converged,tf,cost,fuel,terminal_cov,running_cov,regularization";
   for (const auto& n : s.state_names) out += ",std_" + n;
   out += ",iterations,wall_s,mc_max_rel_err_mean,mc_max_rel_err_cov,reason\n";
@@ -401,8 +407,8 @@ std::string format_sweep_csv(const SweepSummary& s) {
     out += std::to_string(r.index);
     for (const auto& v : r.values) out += "," + csv_field(v);
     out += "," + r.status;
-    for (double x : {r.converged, r.tf, r.cost, r.fuel, r.terminal_cov, r.running_cov,
-                     r.regularization})
+    for (double x :
+         {r.converged, r.tf, r.cost, r.fuel, r.terminal_cov, r.running_cov, r.regularization})
       out += "," + number_text(x);
     for (double x : r.std) out += "," + number_text(x);
     for (double x : {r.iterations, r.wall_s, r.mc_max_rel_err_mean, r.mc_max_rel_err_cov})

@@ -55,8 +55,9 @@ struct SweepOptions {
   long mc_samples = 0;
   long long mc_seed = 1;
   int mc_threads = 1;
-  std::string out;     // DIR
-  std::string resume;  // DIR of an interrupted sweep: its stored arguments, its complete points kept
+  std::string out;  // DIR
+  std::string
+      resume;  // DIR of an interrupted sweep: its stored arguments, its complete points kept
   ProcessGroup group;  // the processes sharing the points (default: this one alone)
   // Checked inside every solve: once set, run_sweep throws Interrupted (the
   // complete points stay, and the sweep resumes from them).
@@ -88,6 +89,7 @@ struct SweepRow {
   std::vector<double> std;  // final standard deviation of each state
   double iterations = std::nan(""), wall_s = 0;
   double mc_max_rel_err_mean = std::nan(""), mc_max_rel_err_cov = std::nan("");
+  int rank = 0;  // the process that ran it (point.json only: sweep.csv is the same for any)
 };
 
 nlohmann::json to_json(const SweepRow& row);

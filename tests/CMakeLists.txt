@@ -76,7 +76,7 @@ endif()
 # against 1, bad input on 2 ranks and a rank killed mid-sweep
 # (tests/sweep/check_sweep.py; labels cli and mpi).
 set(STATLIN_SWEEP_WORK ${CMAKE_BINARY_DIR}/tests/sweep-work)
-set(sweep_cases same-as-solve failing-point resume bad-input)
+set(sweep_cases same-as-solve along failing-point resume bad-input)
 if(STATLIN_MPI AND MPIEXEC_EXECUTABLE)
   list(APPEND sweep_cases mpi-same mpi-bad-input mpi-rank-dies)
 endif()

@@ -15,14 +15,14 @@ def test_a_sweep_gives_the_table_and_files_of_the_cli(tmp_path, cli):
     t = statlin.sweep("double_integrator", {"tf": [1, 2], "time_weight": [0, 0.5]}, nodes=20,
                       out=tmp_path / "py")
     assert list(t["point"]) == [0, 1, 2, 3]
-    assert list(t["tf"]) == [1.0, 1.0, 2.0, 2.0]  # the last key varies fastest
-    assert list(t["time_weight"]) == [0.0, 0.5, 0.0, 0.5]
+    assert list(t["grid.tf"]) == [1.0, 1.0, 2.0, 2.0]  # the last key varies fastest
+    assert list(t["grid.time_weight"]) == [0.0, 0.5, 0.0, 0.5]
     assert t["status"] == ["converged"] * 4
     assert np.all(t["converged"] == 1.0)
     # Each point solved alone gives the row's numbers.
     for k in range(4):
-        sol = statlin.solve(statlin.config("double_integrator", tf=t["tf"][k],
-                                           time_weight=t["time_weight"][k]), nodes=20)
+        sol = statlin.solve(statlin.config("double_integrator", tf=t["grid.tf"][k],
+                                           time_weight=t["grid.time_weight"][k]), nodes=20)
         assert t["cost"][k] == sol.cost["total"]
         assert t["tf"][k] == sol.tf
         for i, name in enumerate(sol.state_names):
@@ -58,7 +58,7 @@ def test_without_out_the_directory_is_temporary(tmp_path, monkeypatch):
     ({"no_such_key": [1, 2]}, {}, "no_such_key"),
     ({"tf": []}, {}, "tf"),
     ({"tf": [1, "abc"]}, {}, "tf"),
-    ({"tf": [1, 2]}, {"along": ("tf", 1, 2)}, "not continuable"),
+    ({"time_weight": [0, 1]}, {"along": ("tf", 1, 2)}, "not continuable"),
     ({"tf": [1, 2]}, {"along": ("time_weight", 0)}, "along"),
     ({"tf": [1, 2]}, {"method": "nope"}, "--method"),
     ({"tf": [1, 2]}, {"no_such_option": 1}, "no_such_option"),

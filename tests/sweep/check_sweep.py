@@ -7,8 +7,11 @@
                   solution files byte for byte apart from wall times; each
                   sweep.csv row against its solution.json), in the documented
                   point order
-  failing-point   a point the solve options refuse (nodes = 2) and one whose
-                  solver fails (1 iteration) are recorded; the others complete
+  along           --along: each point's solve and path are those of `statlin
+                  solve` and `statlin continue --init` from it
+  failing-point   a point the solve options refuse (nodes = 2) is recorded and
+                  the others complete; solves stopped short (no iteration
+                  allowed) are recorded as not converged
   resume          a sweep killed after its first points resumes to the
                   sweep.csv of an uninterrupted one (wall_s aside)
   bad-input       bad arguments: exit 2, one line, nothing written
@@ -105,7 +108,7 @@ def case_same_as_solve(args):
     out = fresh(os.path.join(args.work, "sweep-2x2"))
     sweep(args, out)
     rows = table(os.path.join(out, "sweep.csv"))
-    if [(r["point"], r["tf"], r["time_weight"]) for r in rows] != \
+    if [(r["point"], r["grid.tf"], r["grid.time_weight"]) for r in rows] != \
             [(str(k), tf, tw) for k, (tf, tw) in enumerate(POINTS)]:
         sys.exit(f"FAIL: the points are not in the documented order: {rows}")
     with open(os.path.join(out, "sweep.json")) as f:
@@ -148,14 +151,42 @@ def case_failing_point(args):
     for k in (0, 2):
         if not os.path.exists(os.path.join(out, f"point-{k}", "solution.json")):
             sys.exit(f"FAIL: point {k}'s solution missing")
-    # A solver that stops short: one IPOPT iteration at tf = 2 (the other point solves).
+    # A solver that stops short: no IPOPT iteration allowed.
     out2 = fresh(os.path.join(args.work, "sweep-not-converged"))
-    run([args.bin, "sweep", PROBLEM, "--grid", "tf=1,2", "--max-iter", "1", "--out", out2],
+    run([args.bin, "sweep", PROBLEM, "--grid", "tf=1,2", "--max-iter", "0", "--out", out2],
         expect=1)
     rows2 = table(os.path.join(out2, "sweep.csv"))
     if any(r["status"] != "not_converged" or float(r["converged"]) != 0.0 for r in rows2):
         sys.exit(f"FAIL: a one-iteration solve recorded as {rows2}")
     print(f"recorded: {rows[1]['reason']}; {rows2[0]['reason']}")
+
+
+def case_along(args):
+    out = fresh(os.path.join(args.work, "sweep-along"))
+    run([args.bin, "sweep", PROBLEM, "--grid", "tf=1,2", "--along", "time_weight:0:0.5"] + NODES +
+        ["--out", out])
+    rows = table(os.path.join(out, "sweep.csv"))
+    for k, tf in enumerate(("1", "2")):
+        # The same by hand: a solve at time_weight = 0, then `statlin continue` from it.
+        one = fresh(os.path.join(args.work, f"along-solve-{k}"))
+        run([args.bin, "solve", PROBLEM] + NODES + ["--set", f"tf={tf}", "--set", "time_weight=0",
+                                                    "--out", one])
+        same_files(one, os.path.join(out, f"point-{k}"), ["solution.json", "trajectory.csv"])
+        path = fresh(os.path.join(args.work, f"along-path-{k}"))
+        run([args.bin, "continue", PROBLEM, "--param", "time_weight", "--from", "0", "--to", "0.5",
+             "--method", "direct"] + NODES + ["--init", os.path.join(one, "solution.json"),
+                                              "--set", f"tf={tf}", "--out", path])
+        steps = [r for r in table(os.path.join(path, "path.csv")) if r["accepted"] == "1"]
+        last = f"step-{steps[-1]['step']}"
+        same_files(os.path.join(path, last), os.path.join(out, f"point-{k}", "path", last),
+                   ["solution.json", "trajectory.csv"])
+        with open(os.path.join(path, last, "solution.json")) as f:
+            sol = json.load(f)
+        if rows[k]["status"] != "converged" or float(rows[k]["cost"]) != sol["cost"]["total"]:
+            sys.exit(f"FAIL: point {k}'s row {rows[k]} is not the path's end ({last})")
+        if sol["config"]["time_weight"] != 0.5:
+            sys.exit(f"FAIL: the path ended at time_weight {sol['config']['time_weight']}")
+    print(f"--along: the paths of `statlin continue`: {out}")
 
 
 # Slow enough points to kill a sweep between two: a Monte Carlo of each.
@@ -210,7 +241,8 @@ def bad_commands(args, out):
         base + ["--grid", "tf=1,,2", "--out", out],              # an empty value
         base + ["--grid", "no_such_key=1,2", "--out", out],      # an unknown key
         base + ["--grid", "tf=1,abc", "--out", out],             # a value the config refuses
-        base + ["--grid", "tf=1,2", "--along", "tf:1:2", "--out", out],  # tf is not continuable
+        base + ["--grid", "time_weight=0,1", "--along", "tf:1:2", "--out", out],  # not continuable
+        base + ["--grid", "time_weight=0,1", "--along", "time_weight:0:1", "--out", out],  # both
         base + ["--grid", "tf=1,2", "--along", "time_weight:0", "--out", out],  # malformed
         base + ["--grid", "tf=1,2", "--method", "nope", "--out", out],
         [args.bin, "sweep", "--resume", os.path.join(args.work, "not-a-sweep")],
@@ -308,6 +340,7 @@ def main():
     cases = {
         "same-as-solve": case_same_as_solve,
         "failing-point": case_failing_point,
+        "along": case_along,
         "resume": case_resume,
         "bad-input": case_bad_input,
         "mpi-same": case_mpi_same,
