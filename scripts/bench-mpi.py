@@ -30,7 +30,8 @@ import time
 # The sweep: the double integrator with a free final time on 400 nodes, 8
 # values of the time weight (the optimal tf = (18/c)^(1/4) moves with it, so
 # the points take different IPOPT iteration counts).
-SWEEP = ["double_integrator", "--set", "tf_free=true", "--nodes", "400", "--grid",
+SWEEP = ["double_integrator", "--set", "tf_free=true", "--set", "time_weight=1", "--nodes", "400",
+         "--grid",
          "time_weight=0.25,0.5,1,2,4,8,16,32"]
 
 

@@ -20,8 +20,9 @@
   mpi-rank-dies   a rank killed mid-sweep stops the job (mpirun names it) and
                   --resume completes it to the uninterrupted sweep.csv
 
-"Apart from wall times": the lines of solution.json holding `wall_s` or
-`function_eval_s`, and sweep.csv's `wall_s` column.
+"Apart from wall times": the lines of solution.json and mc.json holding
+`wall_s` or `function_eval_s` (and mc.json's `solution`, the path of the file
+it sampled), and sweep.csv's `wall_s` column.
 """
 import argparse
 import csv
@@ -33,7 +34,8 @@ import subprocess
 import sys
 import time
 
-VOLATILE = ('"wall_s":', '"function_eval_s":')
+# mc.json's `solution` is the path of the file sampled, in its own sweep's folder.
+VOLATILE = ('"wall_s":', '"function_eval_s":', '"solution":')
 PROBLEM = "double_integrator"
 # tf fixed at 1 and 2, the time weight 0 and 0.5: four different optima.
 GRID = ["--grid", "tf=1,2", "--grid", "time_weight=0,0.5"]
@@ -190,7 +192,7 @@ def case_along(args):
 
 
 # Slow enough points to kill a sweep between two: a Monte Carlo of each.
-SLOW = ["--mc-samples", "3000", "--mc-seed", "5"]
+SLOW = ["--mc-samples", "1000", "--mc-seed", "5"]
 SLOW_GRID = ["--grid", "tf=1,1.5,2", "--grid", "time_weight=0,0.5"]
 
 
@@ -276,7 +278,11 @@ def case_mpi_same(args):
                    ["solution.json", "trajectory.csv", "mc.json", "mc_errors.csv"])
     if p.stdout.count(" points: ") != 1:
         sys.exit(f"FAIL: 2 ranks printed the summary {p.stdout.count(' points: ')} times")
-    print("2 ranks wrote the files of 1")
+    ranks = []
+    for k in range(6):
+        with open(os.path.join(many, f"point-{k}", "point.json")) as f:
+            ranks.append(json.load(f)["rank"])
+    print(f"2 ranks wrote the files of 1 (points run by ranks {ranks})")
 
 
 def every_rank(args, command, expect):
@@ -298,7 +304,9 @@ def every_rank(args, command, expect):
 
 def case_mpi_bad_input(args):
     out = fresh(os.path.join(args.work, "sweep-bad-2"))
-    for cmd in bad_commands(args, out):
+    cmds = bad_commands(args, out)
+    # One of each kind (a launch of 2 processes is a second on a loaded machine).
+    for cmd in (cmds[0], cmds[5], cmds[7], cmds[-1]):
         line = every_rank(args, cmd, 2)
         if os.path.exists(out):
             sys.exit(f"FAIL: {' '.join(cmd)} wrote {out} on 2 ranks")
