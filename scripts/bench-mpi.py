@@ -27,12 +27,11 @@ import subprocess
 import sys
 import time
 
-# The sweep: the double integrator with a free final time on 400 nodes, 8
-# values of the time weight (the optimal tf = (18/c)^(1/4) moves with it, so
+# The sweep: the double integrator with a free final time on 800 nodes, 8
+# values of the time weight (the optimal tf = (18/c)^(1/4) moves with it, and
 # the points take different IPOPT iteration counts).
-SWEEP = ["double_integrator", "--set", "tf_free=true", "--set", "time_weight=1", "--nodes", "400",
-         "--grid",
-         "time_weight=0.25,0.5,1,2,4,8,16,32"]
+SWEEP = ["double_integrator", "--set", "tf_free=true", "--set", "time_weight=1", "--nodes", "800",
+         "--grid", "time_weight=0.25,0.5,1,2,4,8,16,32"]
 
 
 def without_wall(path):
@@ -46,6 +45,7 @@ def bench_sweep(args, statlin, work, env):
     print(f"statlin sweep {' '.join(SWEEP)}: {args.repetitions} repetitions, 1 and 2 processes "
           "in turn")
     walls = {1: [], 2: []}
+    points = {1: [], 2: []}  # the sum of the points' own wall times
     tables = {}
     for rep in range(args.repetitions):
         for ranks in (1, 2):
@@ -57,11 +57,19 @@ def bench_sweep(args, statlin, work, env):
             subprocess.run(cmd, check=True, capture_output=True, env=env)
             walls[ranks].append(time.perf_counter() - t0)
             tables[ranks] = without_wall(os.path.join(out, "sweep.csv"))
+            ran = []
+            for k in range(8):
+                with open(os.path.join(out, f"point-{k}", "point.json")) as f:
+                    ran.append(json.load(f))
+            points[ranks].append(sum(p["wall_s"] for p in ran))
+            if rep == 0:
+                print(f"  {ranks} process(es): points run by ranks {[p['rank'] for p in ran]}")
     print(f"load average after {os.getloadavg()}")
     median = {r: statistics.median(w) for r, w in walls.items()}
     for r, w in walls.items():
         print(f"sweep of 8 points on {r} process(es): median {median[r]:.3g} s "
-              f"(min {min(w):.3g}, max {max(w):.3g})")
+              f"(min {min(w):.3g}, max {max(w):.3g}); the points' own wall times add up to "
+              f"{statistics.median(points[r]):.3g} s (median)")
     print(f"speed-up 1 / 2 processes (wall of the sweep): {median[1] / median[2]:.3f} (medians)")
     if tables[1] != tables[2]:
         sys.exit("the sweeps' sweep.csv differ")
