@@ -11,7 +11,7 @@
                   solve` and `statlin continue --init` from it
   failing-point   a point the solve options refuse (nodes = 2) is recorded and
                   the others complete; solves stopped short (no iteration
-                  allowed) are recorded as not converged
+                  allowed) are recorded as not converged, a solver error as failed
   resume          a sweep killed after its first points resumes to the
                   sweep.csv of an uninterrupted one (wall_s aside)
   bad-input       bad arguments: exit 2, one line, nothing written
@@ -160,7 +160,14 @@ def case_failing_point(args):
     rows2 = table(os.path.join(out2, "sweep.csv"))
     if any(r["status"] != "not_converged" or float(r["converged"]) != 0.0 for r in rows2):
         sys.exit(f"FAIL: a one-iteration solve recorded as {rows2}")
-    print(f"recorded: {rows[1]['reason']}; {rows2[0]['reason']}")
+    # A solver error: the collocation that starts the indirect method stops short.
+    out3 = fresh(os.path.join(args.work, "sweep-failed"))
+    run([args.bin, "sweep", PROBLEM, "--grid", "tf=1,2", "--method", "indirect", "--max-iter", "0",
+         "--out", out3], expect=1)
+    rows3 = table(os.path.join(out3, "sweep.csv"))
+    if any(r["status"] != "failed" or "did not converge" not in r["reason"] for r in rows3):
+        sys.exit(f"FAIL: a solver error recorded as {rows3}")
+    print(f"recorded: {rows[1]['reason']}; {rows2[0]['reason']}; {rows3[0]['reason']}")
 
 
 def case_along(args):
