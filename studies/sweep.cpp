@@ -174,6 +174,8 @@ SweepRow run_point(const SweepOptions& o, long k, std::size_t nx) {
   const auto t0 = std::chrono::steady_clock::now();
   const fs::path dir = point_dir(o, k);
   fs::remove_all(dir);
+  // Outside the point's failures: a folder that cannot be made stops the sweep.
+  ensure_directory(dir.string());
   SweepRow row;
   row.index = k;
   row.rank = o.group.rank;
@@ -222,8 +224,14 @@ SweepRow run_point(const SweepOptions& o, long k, std::size_t nx) {
       a.samples = o.mc_samples;
       a.seed = o.mc_seed;
       a.threads = o.mc_threads;
-      const MonteCarloStudy study =
-          monte_carlo(final_file.string(), monte_carlo_options(a, o.stop));
+      const MonteCarloOptions mco = monte_carlo_options(a, o.stop);
+      const MonteCarloStudy study = [&] {
+        try {
+          return monte_carlo(final_file.string(), mco);
+        } catch (const SolverError& e) {
+          throw SolverError(std::string("Monte Carlo: ") + e.what());
+        }
+      }();
       write_monte_carlo_files(dir, study);
       row.mc_max_rel_err_mean = study.json.at("max_rel_err_mean").get<double>();
       row.mc_max_rel_err_cov = study.json.at("max_rel_err_cov").get<double>();
@@ -238,7 +246,6 @@ SweepRow run_point(const SweepOptions& o, long k, std::size_t nx) {
   }
   if (row.status != "converged") row.converged = 0;
   row.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  ensure_directory(dir.string());
   write_file_atomically((dir / "point.json").string(), to_json(row).dump(2) + "\n");
   return row;
 }
