@@ -26,6 +26,7 @@
 #include "montecarlo/monte_carlo.hpp"
 #include "montecarlo/random.hpp"
 #include "problems/registry.hpp"
+#include "support/in_process_group.hpp"
 #include "support/monte_carlo_support.hpp"
 
 namespace statlin::testing {
@@ -221,57 +222,6 @@ TEST(MonteCarlo, BitwiseIdenticalForAnyThreadCountPoweredDescent) {
 }
 
 // ---- several processes (ProcessGroup) --------------------------------------------
-
-// K processes as K threads of this one: ProcessGroup's collectives on a shared
-// board, each a barrier of all K.
-class InProcessGroup {
- public:
-  explicit InProcessGroup(int size) : size_(size), slots_(size) {}
-
-  statlin::ProcessGroup member(int rank) {
-    statlin::ProcessGroup g;
-    g.rank = rank;
-    g.size = size_;
-    g.all_gather = [this, rank](const std::vector<char>& mine) { return exchange(rank, mine); };
-    g.agree = [this, rank](int status) {
-      std::vector<char> mine(sizeof status);
-      std::memcpy(mine.data(), &status, sizeof status);
-      statlin::GroupOutcome outcome;
-      const auto all = exchange(rank, mine);
-      for (int r = 0; r < size_; ++r) {
-        int s = 0;
-        std::memcpy(&s, all[r].data(), sizeof s);
-        outcome.status = std::max(outcome.status, s);
-        if (s != 0 && outcome.first_rank < 0) outcome.first_rank = r;
-      }
-      return outcome;
-    };
-    return g;
-  }
-
- private:
-  std::vector<std::vector<char>> exchange(int rank, const std::vector<char>& mine) {
-    std::unique_lock<std::mutex> lock(mutex_);
-    const long round = round_;
-    slots_[rank] = mine;
-    if (++arrived_ == size_) {
-      everything_ = slots_;
-      arrived_ = 0;
-      ++round_;
-      changed_.notify_all();
-    } else {
-      changed_.wait(lock, [&] { return round_ != round; });
-    }
-    return everything_;
-  }
-
-  int size_;
-  std::mutex mutex_;
-  std::condition_variable changed_;
-  std::vector<std::vector<char>> slots_, everything_;
-  int arrived_ = 0;
-  long round_ = 0;
-};
 
 // run_monte_carlo on every member of a group of `ranks`, each in its own
 // thread; what each returned, or the exception each threw.
