@@ -33,6 +33,7 @@ check() {
   local errors
   errors=$(grep -E "ERROR SUMMARY" "$log" | tail -1 | sed 's/^==[0-9]*== //')
   printf '%-9s exit %-3s %5d s  %s\n' "$name" "$code" $((SECONDS - start)) "$errors"
+  echo "  the program's last line: $(tail -1 "$work/$name.stdout")"
   if [[ $code -eq 99 ]] || ! grep -q "ERROR SUMMARY: 0 errors" "$log"; then
     failed=1
     cp "$log" "./valgrind-$name.log"
