@@ -172,7 +172,7 @@ target_link_libraries(statlin_studies PUBLIC statlin_problems statlin_direct sta
   statlin_continuation PRIVATE ${STATLIN_WARNINGS})
 
 # ---- command line (cli/) ------------------------------------------------------------
-add_executable(statlin cli/main.cpp cli/commands.cpp cli/accessibility_command.cpp
+add_executable(statlin cli/main.cpp cli/commands.cpp cli/interrupt.cpp cli/accessibility_command.cpp
   cli/continue_command.cpp cli/compare_command.cpp cli/pmp_command.cpp)
 if(STATLIN_MPI)
   # MPI first on the link line: Debian's sequential MUMPS (behind IPOPT) exports

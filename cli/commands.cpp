@@ -5,7 +5,9 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 
+#include "cli/interrupt.hpp"
 #include "core/errors.hpp"
 #include "io/control_file.hpp"
 #include "io/solution_file.hpp"
@@ -60,7 +62,10 @@ void report_solve(const Solution& solution, const std::filesystem::path& dir) {
       sol.cost.regularization);
   if (!sol.summary.converged)
     std::cerr << "statlin: " << (solution.indirect ? "the shooting" : "the NLP")
-              << " did not converge (" << sol.summary.termination << "); diagnostics in "
+              << " did not converge (" << sol.summary.termination << ")"
+              << (sol.summary.nonfinite.empty() ? "" : "; last non-finite evaluation: " +
+                                                           sol.summary.nonfinite)
+              << "; diagnostics in "
               << (dir / "solution.json").string() << "\n";
 }
 
@@ -114,12 +119,19 @@ Action add_simulate_command(CLI::App& app, const ProcessGroup& group) {
   cmd->add_option("--out", a->out, "output directory")->required();
   return [a, &group] {
     // Everything is validated before the output directory is touched.
-    MonteCarloOptions options = monte_carlo_options(a->mc);
+    MonteCarloOptions options = monte_carlo_options(a->mc, interrupt_flag());
     options.group = group;
     // The control file carries the exported (absolute) parametrisation.
     const ProblemInstance problem = in_exported_form(load_problem(a->config, a->overrides));
     const ControlFile control = read_control_file(a->control, *problem.ocp);
-    const Simulation s = simulate(problem.ocp, control.law, control.tf, options);
+    std::optional<Simulation> simulation;
+    try {
+      simulation = simulate(problem.ocp, control.law, control.tf, options);
+      throw_if_interrupted();
+    } catch (const Interrupted& e) {
+      rethrow_interrupted(e, "nothing was written to " + a->out);
+    }
+    const Simulation& s = *simulation;
     if (group.rank != 0) return 0;
     if (s.mc) {
       print_final_std(*problem.ocp, s.sl, *s.mc);
@@ -178,7 +190,14 @@ Action add_solve_command(CLI::App& app) {
   cmd->add_option("--out", a->out, "output directory")->required();
   return [a] {
     ProblemInstance problem = load_problem(a->config, a->overrides);
-    const Solution solution = solve_with_arguments(problem, a->solve);
+    std::optional<Solution> solved;
+    try {
+      solved = solve_with_arguments(problem, a->solve, interrupt_flag());
+      throw_if_interrupted();
+    } catch (const Interrupted& e) {
+      rethrow_interrupted(e, "nothing was written to " + a->out);
+    }
+    const Solution& solution = *solved;
     const std::filesystem::path dir(a->out);
     write_solution_files(dir, problem, solution);
     report_solve(solution, dir);
@@ -200,10 +219,17 @@ Action add_mc_command(CLI::App& app, const ProcessGroup& group) {
                   "in samples.csv (0..samples)");
   cmd->add_option("--out", a->out, "output directory")->required();
   return [a, &group] {
-    MonteCarloOptions options = monte_carlo_options(a->mc);
+    MonteCarloOptions options = monte_carlo_options(a->mc, interrupt_flag());
     options.group = group;
     if (options.samples == 0) throw InputError("--samples must be at least 2");
-    const MonteCarloStudy study = monte_carlo(a->solution, options);
+    std::optional<MonteCarloStudy> result;
+    try {
+      result = monte_carlo(a->solution, options);
+      throw_if_interrupted();
+    } catch (const Interrupted& e) {
+      rethrow_interrupted(e, "nothing was written to " + a->out);
+    }
+    const MonteCarloStudy& study = *result;
     if (group.rank != 0) return 0;
     write_monte_carlo_files(a->out, study);
     print_final_std(*study.problem.ocp, study.sl, study.result);

@@ -9,8 +9,10 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "cli/commands.hpp"
+#include "cli/interrupt.hpp"
 #include "core/errors.hpp"
 #include "direct/collocation.hpp"
 #include "studies/continue_path.hpp"
@@ -87,9 +89,20 @@ Action add_continue_command(CLI::App& app) {
                   "continue the interrupted path in DIR from its last accepted step");
   cmd->add_option("--out", a->out, "output directory (with --resume: the same DIR by default)");
   return [a, cmd] {
-    const ContinuePathOptions args = a->resume.empty() ? *a : resumed(*a, *cmd);
+    ContinuePathOptions args = a->resume.empty() ? *a : resumed(*a, *cmd);
+    args.stop = interrupt_flag();
     const PathProgress progress = terminal_progress(args.param);
-    const ContinuePathSummary summary = continue_path(args, progress);
+    std::optional<ContinuePathSummary> path;
+    try {
+      path = continue_path(args, progress);
+    } catch (const Interrupted& e) {
+      if (progress) std::fprintf(stderr, "\n");
+      if (!std::filesystem::exists(std::filesystem::path(args.out) / "path.csv"))
+        rethrow_interrupted(e, "no step was accepted; run the command again");
+      rethrow_interrupted(e, "the accepted steps are in " + args.out +
+                                 "; resume with: statlin continue --resume " + args.out);
+    }
+    const ContinuePathSummary& summary = *path;
     if (progress) std::fprintf(stderr, "\n");
     const ContinuationResult& r = summary.result;
     std::printf("%s from %g to %g: %d steps accepted, %d rejected, %.3g s; %s\n",

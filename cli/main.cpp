@@ -1,20 +1,25 @@
 // statlin: robust motion planning by statistical linearization.
-// Exit codes: 0 success, 1 a solver or integrator failed, 2 bad input.
+// Exit codes: 0 success, 1 a solver or integrator failed, 2 bad input, 3 an
+// output file could not be written, 128 + the signal (130 SIGINT, 143
+// SIGTERM) when a signal stopped the command (cli/interrupt.hpp).
 //
 // Under an MPI launcher every process runs the same command (only `mc` and
 // `simulate`, which share their Monte Carlo blocks); rank 0 prints and writes.
 // Every process ends by agreeing on the exit status with the others: all exit
 // with the largest status, and only the lowest failing rank prints its error,
 // so that bad input, refused on every process, prints one line.
+#include <csignal>
 #include <iostream>
 #include <string>
 
 #include "cli/commands.hpp"
+#include "cli/interrupt.hpp"
 #include "cli/process_session.hpp"
 #include "core/errors.hpp"
 
 int main(int argc, char** argv) {
   statlin::cli::ProcessSession session(argc, argv);
+  statlin::cli::install_interrupt_handlers();
   const statlin::ProcessGroup& group = session.group();
   CLI::App app{"statlin: robust motion planning by statistical linearization"};
   app.require_subcommand(1);
@@ -49,6 +54,12 @@ int main(int argc, char** argv) {
     error = e.what(), code = 2;
   } catch (const statlin::GroupFailed& e) {
     return e.status;  // the process that failed reports
+  } catch (const statlin::Interrupted& e) {
+    const int sig = statlin::cli::interrupt_signal();
+    error = "interrupted by " + statlin::cli::signal_name(sig) + " (" + e.what() + ")";
+    code = 128 + (sig != 0 ? sig : SIGINT);
+  } catch (const statlin::OutputError& e) {
+    error = e.what(), code = 3;
   } catch (const statlin::InputError& e) {
     error = e.what(), code = 2;
   } catch (const statlin::SolverError& e) {

@@ -342,12 +342,21 @@ ContinuationResult continue_solution(const OcpAt& ocp_at, const PathPoint& start
     tangent = path_tangent(derivatives_at(p), scale, orientation);
     p.det_sign = tangent.det_sign;
     p.dtau_ds = tangent.t(tangent.t.size() - 1);
+    p.tangent = tangent.t;
+    p.arclength_scale = scale;
   };
-  if (o.arclength) {
+  if (o.arclength && current.tangent.size() == current.unknowns.size() + 1 &&
+      current.arclength_scale.size() == current.tangent.size()) {
+    scale = current.arclength_scale;
+    tangent.t = current.tangent;
+    tangent.det_sign = current.det_sign;
+  } else if (o.arclength) {
     scale = arclength_scale(current.unknowns);
     Eigen::VectorXd orient = Eigen::VectorXd::Zero(current.unknowns.size() + 1);
     orient(orient.size() - 1) = direction;
     refresh_tangent(current, orient);
+  } else if (indirect && current.dy_dtau.size() == current.unknowns.size()) {
+    // restored with the point
   } else if (indirect) {
     try {
       natural_monitor(current);
@@ -365,6 +374,7 @@ ContinuationResult continue_solution(const OcpAt& ocp_at, const PathPoint& start
     s.iterations = current.solution.summary.iterations;
     s.residual = current.solution.summary.constraint_violation;
     s.step_size = 0.0;
+    s.next_step_size = h;
     s.wall_s = current.solution.summary.wall_s;
     s.message = "start";
     s.point = &current;
@@ -385,6 +395,13 @@ ContinuationResult continue_solution(const OcpAt& ocp_at, const PathPoint& start
       result.reason = "the wall-time limit was reached at " + number(current.value);
       break;
     }
+    // The correctors get what is left of the path's budget, so that one long
+    // step does not overrun it.
+    const double left_s = o.max_wall_s - seconds_since(t_start);
+    IndirectOptions indirect_options = o.indirect;
+    indirect_options.newton.max_wall_s = std::min(indirect_options.newton.max_wall_s, left_s);
+    DirectOptions direct_options = o.direct;
+    direct_options.ipopt.max_wall_s = std::min(direct_options.ipopt.max_wall_s, left_s);
     ++index;
     const auto t_step = Clock::now();
     PathStep s;
@@ -402,9 +419,9 @@ ContinuationResult continue_solution(const OcpAt& ocp_at, const PathPoint& start
         w << current.unknowns, current.tau;
         Eigen::VectorXd wp = w + h * (tangent.t.array() * scale.array()).matrix();
         if (!reached(wp(n))) {
-          ArclengthSystem system(ocp_at, current, corrector_options(o.indirect), var, scale,
+          ArclengthSystem system(ocp_at, current, corrector_options(indirect_options), var, scale,
                                  tangent.t, wp, o.tangent_difference);
-          NewtonOptions newton = corrector_options(o.indirect).newton;
+          NewtonOptions newton = corrector_options(indirect_options).newton;
           newton.unknown_scale = scale;
           const NewtonResult r = solve_nonlinear_system(system, wp, newton);
           prediction = wp.head(n);
@@ -416,7 +433,7 @@ ContinuationResult continue_solution(const OcpAt& ocp_at, const PathPoint& start
             c.message = "arclength corrector: " + r.summary.termination;
           } else {
             // The solution at the corrected parameter, with its extremal and cost.
-            c = correct_indirect(ocp_at, s.value, r.x.head(n), current, o.indirect);
+            c = correct_indirect(ocp_at, s.value, r.x.head(n), current, indirect_options);
             c.iterations += r.summary.iterations;
           }
         } else {
@@ -443,12 +460,19 @@ ContinuationResult continue_solution(const OcpAt& ocp_at, const PathPoint& start
         } else {
           prediction = current.unknowns;
         }
-        c = indirect ? correct_indirect(ocp_at, s.value, prediction, current, o.indirect)
-                     : correct_direct(ocp_at, s.value, prediction, current, o.direct);
+        c = indirect ? correct_indirect(ocp_at, s.value, prediction, current, indirect_options)
+                     : correct_direct(ocp_at, s.value, prediction, current, direct_options);
       }
     } catch (const SolverError& e) {
       c.converged = false;
       c.message = e.what();
+    }
+    if (!c.converged && seconds_since(t_start) > o.max_wall_s) {
+      // Cut short by the budget: not a failed step (no row, no shorter step),
+      // so that a resumed path attempts it again as the path would have.
+      --index;
+      result.reason = "the wall-time limit was reached at " + number(current.value);
+      break;
     }
     s.converged = c.converged;
     s.iterations = c.iterations;
@@ -490,6 +514,11 @@ ContinuationResult continue_solution(const OcpAt& ocp_at, const PathPoint& start
         result.events.push_back(event);
         s.message = event;
       }
+      // The next step before the callback, which records it for a resume.
+      const int fast = o.fast_iterations > 0 ? o.fast_iterations : (indirect ? 4 : 15);
+      if (c.iterations <= fast) h = std::min(max_step, h * o.growth);
+      if (s.predictor_error > 0.5 * o.max_predictor_error) h = std::max(min_step, h * o.shrink);
+      s.next_step_size = h;
       s.wall_s = seconds_since(t_step);
       s.point = &next;
       if (on_step) on_step(s);
@@ -497,21 +526,20 @@ ContinuationResult continue_solution(const OcpAt& ocp_at, const PathPoint& start
       ++result.accepted;
       previous = std::move(current);
       current = std::move(next);
-      const int fast = o.fast_iterations > 0 ? o.fast_iterations : (indirect ? 4 : 15);
-      if (c.iterations <= fast) h = std::min(max_step, h * o.growth);
-      if (s.predictor_error > 0.5 * o.max_predictor_error) h = std::max(min_step, h * o.shrink);
     } else {
+      const bool at_minimum = h <= min_step * (1 + 1e-12);
+      if (!at_minimum) h = std::max(min_step, h * o.shrink);
+      s.next_step_size = at_minimum ? 0.0 : h;
       s.wall_s = seconds_since(t_step);
       if (on_step) on_step(s);
       ++result.rejected;
-      if (h <= min_step * (1 + 1e-12)) {
+      if (at_minimum) {
         result.steps.push_back(s);
         result.reason = "no correction at the minimum step " + number(min_step) + " from " +
                         number(current.value) + ": " + c.message;
         result.wall_s = seconds_since(t_start);
         return result;
       }
-      h = std::max(min_step, h * o.shrink);
     }
     result.steps.push_back(s);
   }

@@ -76,6 +76,11 @@ struct PathPoint {
   double det_sign = 0.0;    // sign of det of S_Y (natural) or of the augmented Jacobian; 0 unknown
   double dtau_ds = 0.0;     // arclength: tau component of the unit tangent
   Eigen::VectorXd dy_dtau;  // natural indirect mode: the tangent -S_Y^-1 S_tau (empty: unknown)
+  // Arclength: the unit tangent at the point and the path's coordinate scale
+  // (fixed at the path's start). A start that has both (a resumed path's) keeps
+  // them, so that the path goes on exactly as if it had not stopped; likewise
+  // a start with dy_dtau keeps it and its det_sign.
+  Eigen::VectorXd tangent, arclength_scale;
 };
 
 // One attempted step (the first row is the starting solution).
@@ -86,6 +91,7 @@ struct PathStep {
   int iterations = 0;
   double residual = 0.0;             // the corrector's final residual (unscaled max-norm)
   double step_size = 0.0;            // in tau (arclength: in s)
+  double next_step_size = 0.0;       // the step the path goes on with (0: it ends here)
   double predictor_error = 0.0;      // as in max_predictor_error
   double wall_s = 0.0;               // this step
   std::string message;               // why a step was rejected, or an event
@@ -107,7 +113,10 @@ using StepCallback = std::function<void(const PathStep&)>;
 
 // A solution at `from` to start from: a converged PathPoint (see
 // start_point_*), and optionally the point before it (for a secant predictor
-// on resume).
+// on resume). A resumed path passes its last accepted point, the one before,
+// the index of its last attempted step and that step's next_step_size: with
+// the points restored exactly it then attempts the same steps, to the bit, as
+// the path that was not stopped.
 ContinuationResult continue_solution(const OcpAt& ocp_at, const PathPoint& start,
                                      const ContinuationOptions& options,
                                      const StepCallback& on_step = {},

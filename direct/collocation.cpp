@@ -6,6 +6,7 @@
 #include <limits>
 #include <map>
 #include <random>
+#include <sstream>
 
 #include "core/errors.hpp"
 #include "core/parallel_for.hpp"
@@ -118,6 +119,30 @@ class CollocationNlp final : public NlpProblem {
 
   int num_variables() const override { return n_; }
   int num_constraints() const override { return m_; }
+
+  std::string describe_nonfinite(const double* x) const override {
+    const Ocp& o = *ocp_;
+    const double tf_x = tf(x);
+    const std::vector<std::string> names = o.state_column_names();
+    const std::vector<std::string> controls = o.control_column_names();
+    std::vector<double> dz(static_cast<std::size_t>(nz_));
+    for (const Evaluation& e : evaluations_) {
+      const double* z = x + static_cast<std::ptrdiff_t>(e.z_point) * nw_;
+      const double* u = x + static_cast<std::ptrdiff_t>(e.u_point) * nw_ + nz_;
+      std::ostringstream at;
+      at << " at t = " << tf_x * e.z_point / (points_ - 1) << " s";
+      for (int i = 0; i < nz_; ++i)
+        if (!std::isfinite(z[i])) return "the state " + names[i] + " is not finite" + at.str();
+      for (int i = 0; i < nu_; ++i)
+        if (!std::isfinite(u[i])) return "the control " + controls[i] + " is not finite" + at.str();
+      o.rhs(z, u, dz.data());
+      for (int i = 0; i < nz_; ++i)
+        if (!std::isfinite(dz[i]))
+          return "the right-hand side is not finite" + at.str() + ": the derivative of " +
+                 names[i];
+    }
+    return {};
+  }
   int points() const { return points_; }
   bool hermite_simpson() const { return hs_; }
   bool hold() const { return hold_; }

@@ -24,8 +24,14 @@ using Ipopt::Number;
 
 class Adapter final : public Ipopt::TNLP {
  public:
-  Adapter(NlpProblem& p, NlpResult& out, double& eval_s, const NlpPoint* warm, StopFlag stop)
-      : p_(p), out_(out), eval_s_(eval_s), warm_(warm), stop_(stop) {}
+  Adapter(NlpProblem& p, NlpResult& out, double& eval_s, const NlpPoint* warm, StopFlag stop,
+          double max_wall_s)
+      : p_(p), out_(out), eval_s_(eval_s), warm_(warm), stop_(stop), max_wall_s_(max_wall_s) {}
+
+  // Set when the intermediate callback stopped IPOPT at the wall-time limit.
+  bool wall_limit_reached() const { return wall_limit_reached_; }
+  // Where the last evaluation that was not finite was (empty: none).
+  const std::string& nonfinite() const { return nonfinite_; }
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac, Index& nnz_h,
                     IndexStyleEnum& style) override {
@@ -72,17 +78,17 @@ class Adapter final : public Ipopt::TNLP {
   bool eval_f(Index, const Number* x, bool, Number& f) override {
     Timer t(eval_s_);
     f = p_.objective(x);
-    return std::isfinite(f);
+    return noted(std::isfinite(f), x);
   }
   bool eval_grad_f(Index n, const Number* x, bool, Number* grad) override {
     Timer t(eval_s_);
     p_.objective_gradient(x, grad);
-    return finite(grad, n);
+    return noted(finite(grad, n), x);
   }
   bool eval_g(Index, const Number* x, bool, Index m, Number* g) override {
     Timer t(eval_s_);
     p_.constraints(x, g);
-    return finite(g, m);
+    return noted(finite(g, m), x);
   }
   bool eval_jac_g(Index, const Number* x, bool, Index, Index nele, Index* iRow, Index* jCol,
                   Number* values) override {
@@ -110,11 +116,19 @@ class Adapter final : public Ipopt::TNLP {
     p_.hessian_values(x, sigma, lambda, values);
     return finite(values, nele);
   }
-  // false: IPOPT returns User_Requested_Stop, turned into Interrupted below.
+  // false: IPOPT returns User_Requested_Stop, turned into Interrupted below,
+  // or into Maximum_WallTime_Exceeded. The wall time is checked here, after
+  // every iteration, because IPOPT 3.11 has only max_cpu_time: CPU time runs
+  // slower than the wall on a loaded machine and faster with threads.
   bool intermediate_callback(Ipopt::AlgorithmMode, Index, Number, Number, Number, Number, Number,
                              Number, Number, Number, Index, const Ipopt::IpoptData*,
                              Ipopt::IpoptCalculatedQuantities*) override {
-    return !stop_requested(stop_);
+    if (stop_requested(stop_)) return false;
+    if (seconds_since(start_) > max_wall_s_) {
+      wall_limit_reached_ = true;
+      return false;
+    }
+    return true;
   }
   void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number* z_L,
                          const Number* z_U, Index m, const Number* g, const Number* lambda,
@@ -151,6 +165,19 @@ class Adapter final : public Ipopt::TNLP {
   double& eval_s_;
   const NlpPoint* warm_;
   StopFlag stop_;
+  // An evaluation's outcome, recording where the model is not finite when it is not.
+  bool noted(bool finite_values, const Number* x) {
+    if (!finite_values) {
+      std::string where = p_.describe_nonfinite(x);
+      if (!where.empty()) nonfinite_ = std::move(where);
+    }
+    return finite_values;
+  }
+
+  double max_wall_s_;
+  std::string nonfinite_;
+  Clock::time_point start_ = Clock::now();
+  bool wall_limit_reached_ = false;
 };
 
 std::string status_name(Ipopt::ApplicationReturnStatus s) {
@@ -252,7 +279,8 @@ NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
       w && w->x.size() == problem.num_variables() && w->z_lower.size() == w->x.size() &&
       w->z_upper.size() == w->x.size() && w->lambda.size() == problem.num_constraints())
     warm = &*w;
-  Ipopt::SmartPtr<Ipopt::TNLP> tnlp = new Adapter(problem, result, eval_s, warm, options.stop);
+  auto* adapter = new Adapter(problem, result, eval_s, warm, options.stop, options.max_wall_s);
+  Ipopt::SmartPtr<Ipopt::TNLP> tnlp = adapter;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   auto opt = app->Options();
   opt->SetIntegerValue("print_level", options.print_level);
@@ -260,7 +288,7 @@ NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
   opt->SetNumericValue("tol", options.tol);
   opt->SetNumericValue("constr_viol_tol", options.constr_viol_tol);
   opt->SetIntegerValue("max_iter", options.max_iter);
-  opt->SetNumericValue("max_cpu_time", options.max_wall_s);
+  opt->SetNumericValue("max_cpu_time", 1e20);  // the wall time instead: intermediate_callback
   opt->SetStringValue("hessian_approximation", options.exact_hessian ? "exact" : "limited-memory");
   opt->SetIntegerValue("limited_memory_max_history", options.lbfgs_history);
   opt->SetStringValue("nlp_scaling_method",
@@ -292,8 +320,11 @@ NlpResult solve_with_ipopt(NlpProblem& problem, const IpoptOptions& options) {
     throw Interrupted("IPOPT interrupted");
   result.summary.wall_s = std::chrono::duration<double>(Clock::now() - start).count();
   result.summary.function_eval_s = eval_s;
-  result.summary.termination = status_name(status);
+  result.summary.termination = status == Ipopt::User_Requested_Stop && adapter->wall_limit_reached()
+                                   ? "Maximum_WallTime_Exceeded"
+                                   : status_name(status);
   result.summary.converged = status == Ipopt::Solve_Succeeded;
+  result.summary.nonfinite = adapter->nonfinite();
   if (status == Ipopt::Invalid_Option && !options.extra.empty()) {
     // An option IPOPT took but cannot run with (linear_solver=ma27 without HSL).
     std::string given;

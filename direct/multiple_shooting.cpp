@@ -4,6 +4,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <sstream>
 #include <limits>
 #include <nlopt.hpp>
 
@@ -278,13 +279,22 @@ bool MultipleShootingNlp::integrate_intervals(const double* x, IntervalFlows& f)
     parallel_for(K_, opt_.threads, [&](int k, int thread) {
       const Eigen::VectorXd zk = xv.segment(z_index(k), nz_);
       const ControlLaw law = ControlLaw::constant(xv.segment(u_index(k), nu_));
-      const Trajectory t = integrators_[thread]->integrate(zk, Tk, law, output, request);
+      Trajectory t;
+      try {
+        t = integrators_[thread]->integrate(zk, Tk, law, output, request);
+      } catch (const SolverError& e) {
+        std::ostringstream where;
+        where << "interval " << k << " (from t = " << k * Tk << " s, the times below within it): "
+              << e.what();
+        throw SolverError(where.str());
+      }
       f.z_mid[k] = t.z.col(0);
       f.z_end[k] = t.z.col(1);
       f.S_mid[k] = t.sensitivity[0];
       f.S_end[k] = t.sensitivity[1];
     });
-  } catch (const std::exception&) {
+  } catch (const std::exception& e) {
+    last_failure_ = e.what();
     return false;
   }
   return true;

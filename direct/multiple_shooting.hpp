@@ -97,6 +97,9 @@ class MultipleShootingNlp final : public NlpProblem {
   Eigen::MatrixXd dense_jacobian(const double* x);
   // The state at the middle of interval k (Simpson's middle point), at x.
   Eigen::VectorXd midpoint_state(const double* x, int k);
+  // The last integration that failed (a non-finite right-hand side, with its
+  // time and quantity), whatever x; empty when none did.
+  std::string describe_nonfinite(const double*) const override { return last_failure_; }
 
  private:
   // Per interval, z and its sensitivities (columns: z_k, u_k, then T_k = tf ds)
@@ -133,6 +136,7 @@ class MultipleShootingNlp final : public NlpProblem {
   Eigen::VectorXd cached_x_;
   bool cache_valid_ = false, cache_failed_ = false;
   IntervalFlows flows_;
+  std::string last_failure_;  // the last failed integration, which interval and why
 };
 
 }  // namespace statlin

@@ -33,6 +33,10 @@ class NlpProblem {
   // Typical magnitudes (IPOPT's user scaling divides by them); empty for none.
   virtual void typical_magnitudes(double& objective, std::vector<double>& x,
                                   std::vector<double>& g) const = 0;
+  // Where the model is not finite at x, for the message of a failed solve:
+  // e.g. "the right-hand side is not finite at t = 0.52 s: the derivative of
+  // v"; empty when it is finite (or the problem cannot say).
+  virtual std::string describe_nonfinite(const double* /*x*/) const { return {}; }
 };
 
 struct IpoptOptions {

@@ -9,6 +9,8 @@
 #include <cmath>
 #include <limits>
 
+#include "ad/hessian_jet.hpp"
+#include "ad/jet.hpp"
 #include "config/config.hpp"
 #include "core/errors.hpp"
 #include "model/config_matrices.hpp"
@@ -27,6 +29,7 @@ struct DoubleIntegrator {
   explicit DoubleIntegrator(const Config& config) {
     data_.name = config.string("problem");
     time_weight_ = positive_from_config(config, "time_weight", true);
+    fault_nan_beyond_ = config.number("fault_nan_beyond");
     data_.state_names = {"x", "v"};
     data_.control_names = {"a"};
     data_.m0 = vector_from_config(config, "x0", nx);
@@ -51,6 +54,9 @@ struct DoubleIntegrator {
   void f(const T* x, const T* u, T* dx) const {
     dx[0] = x[1];
     dx[1] = u[0];
+    // Fault injection for the tests of non-finite values (tests/cli/check_faults.py).
+    if (fault_nan_beyond_ > 0 && ad::value_of(x[0]) > fault_nan_beyond_)
+      dx[1] = T(std::numeric_limits<double>::quiet_NaN());
   }
   template <class T>
   void G(const T*, const T*, T* g) const {
@@ -99,6 +105,7 @@ struct DoubleIntegrator {
  private:
   ProblemData data_;
   double time_weight_ = 0.0;
+  double fault_nan_beyond_ = 0.0;  // > 0: v' is NaN where x exceeds it
 };
 
 STATLIN_REGISTER_PROBLEM(DoubleIntegrator, "double_integrator",

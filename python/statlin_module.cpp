@@ -401,6 +401,8 @@ PYBIND11_MODULE(_statlin, m) {
       PyErr_SetString(PyExc_ValueError, e.what());
     } catch (const SolverError& e) {
       solver_error(e.what());
+    } catch (const OutputError& e) {
+      PyErr_SetString(PyExc_OSError, e.what());
     } catch (const Interrupted&) {
       PyErr_SetNone(PyExc_KeyboardInterrupt);
     }

@@ -51,6 +51,7 @@ struct FlowCallback {
   bool u_valid = false, J_valid = false;
   Eigen::MatrixXd J;  // dY'/dY per unit time, at J_at
   std::optional<std::chrono::steady_clock::time_point> deadline;
+  std::vector<std::string> names;  // of the flow's components: z, then the costate
   // The last recoverable failure inside a callback, and a fatal one.
   std::string failure;
   double failure_s = std::nan("");
@@ -218,12 +219,15 @@ int flow_rhs(realtype s, N_Vector y, N_Vector ydot, void* user) {
     double* out = N_VGetArrayPointer(ydot);
     c.control_at(Y);
     c.h->flow(Y, c.u.data(), out, *c.d);
-    bool finite = true;
+    int nonfinite = -1;
     for (int i = 0; i < c.ny; ++i) {
       out[i] *= c.tf;
-      finite = finite && std::isfinite(out[i]);
+      if (nonfinite < 0 && !std::isfinite(out[i])) nonfinite = i;
     }
-    return finite ? 0 : c.recoverable(s, "the state-costate right-hand side is not finite");
+    if (nonfinite < 0) return 0;
+    const auto i = static_cast<std::size_t>(nonfinite);
+    return c.recoverable(s, "the state-costate right-hand side is not finite: the derivative of " +
+                                (i < c.names.size() ? c.names[i] : std::to_string(i)));
   });
 }
 
@@ -395,6 +399,8 @@ std::unique_ptr<ShootingFunction::Workspace> ShootingFunction::make_workspace() 
   c.h = &hamiltonian_;
   c.d = &w->data;
   c.ny = 2 * nz_;
+  c.names = ocp_->state_column_names();
+  for (int i = 0; i < nz_; ++i) c.names.push_back("the costate of " + c.names[i]);
   c.u.resize(nu_);
   c.dY.resize(2 * nz_);
   c.J.resize(2 * nz_, 2 * nz_);

@@ -49,7 +49,8 @@ std::vector<std::string> PathRow::header(const Ocp& ocp) {
   for (const auto& s : ocp.data().state_names) h.push_back("std_" + s);
   for (const char* c : {"iterations", "residual", "step_size", "wall_s", "fuel", "terminal_cov",
                         "running_cov", "regularization", "predictor_error", "det_sign",
-                        "error_indicator", "mc_max_rel_err_mean", "mc_max_rel_err_cov"})
+                        "error_indicator", "mc_max_rel_err_mean", "mc_max_rel_err_cov",
+                        "next_step_size"})
     h.push_back(c);
   return h;
 }
@@ -59,14 +60,16 @@ std::vector<double> PathRow::values() const {
   v.insert(v.end(), std.begin(), std.end());
   v.insert(v.end(), {iterations, residual, step_size, wall_s, fuel, terminal_cov, running_cov,
                      regularization, predictor_error, det_sign, error_indicator,
-                     mc_max_rel_err_mean, mc_max_rel_err_cov});
+                     mc_max_rel_err_mean, mc_max_rel_err_cov, next_step_size});
   return v;
 }
 
 PathRow PathRow::parse(const CsvTable& table, std::size_t r, const Ocp& ocp,
                        const std::string& file) {
-  const std::vector<std::string> names = header(ocp);
-  if (table.header != names)
+  std::vector<std::string> names = header(ocp);
+  const bool with_next_step = table.header == names;
+  names.pop_back();
+  if (!with_next_step && table.header != names)
     throw InputError(file + ": the columns are not those of path.csv for " + ocp.data().name);
   const std::vector<double>& v = table.rows.at(r);
   PathRow row;
@@ -80,6 +83,7 @@ PathRow PathRow::parse(const CsvTable& table, std::size_t r, const Ocp& ocp,
         &row.running_cov, &row.regularization, &row.predictor_error, &row.det_sign,
         &row.error_indicator, &row.mc_max_rel_err_mean, &row.mc_max_rel_err_cov})
     *field = v[i++];
+  if (with_next_step) row.next_step_size = v[i];
   return row;
 }
 
@@ -245,6 +249,109 @@ PathPoint first_point(const PathSetup& s) {
   return indirect_start(s.ocp_at, a.from, guess_from_direct(direct), s.options.indirect);
 }
 
+// ---- point.json: a path point exactly --------------------------------------
+// What the next steps use of an accepted point (the unknowns, the trajectory
+// and the NLP's primal-dual point the correctors start from, the tangents),
+// every double in the shortest form that reads back to the same bits (JSON
+// numbers as nlohmann writes them; null for a non-finite value). Solving the
+// stored solution.json again instead lands a few ulps away, and the path
+// after a resume then differs in the last digits.
+
+nlohmann::json vector_json(const Eigen::VectorXd& v) {
+  nlohmann::json a = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i)
+    a.push_back(std::isfinite(v(i)) ? nlohmann::json(v(i)) : nlohmann::json(nullptr));
+  return a;
+}
+nlohmann::json matrix_json(const Eigen::MatrixXd& m) {
+  const Eigen::VectorXd flat = Eigen::Map<const Eigen::VectorXd>(m.data(), m.size());
+  return {{"rows", m.rows()}, {"cols", m.cols()}, {"data", vector_json(flat)}};
+}
+double number_from(const nlohmann::json& j) {
+  return j.is_null() ? std::nan("") : j.get<double>();
+}
+Eigen::VectorXd vector_from(const nlohmann::json& a) {
+  Eigen::VectorXd v(static_cast<Eigen::Index>(a.size()));
+  for (std::size_t i = 0; i < a.size(); ++i) v(static_cast<Eigen::Index>(i)) = number_from(a[i]);
+  return v;
+}
+Eigen::MatrixXd matrix_from(const nlohmann::json& j) {
+  const Eigen::VectorXd flat = vector_from(j.at("data"));
+  const auto rows = j.at("rows").get<Eigen::Index>(), cols = j.at("cols").get<Eigen::Index>();
+  if (rows < 0 || cols < 0 || rows * cols != flat.size())
+    throw InputError("a matrix of point.json has not rows x cols entries");
+  return Eigen::Map<const Eigen::MatrixXd>(flat.data(), rows, cols);
+}
+
+std::string point_text(const PathPoint& p) {
+  const DirectSolution& d = p.solution;
+  nlohmann::json sol{{"tf", d.tf},
+                     {"s", d.s},
+                     {"z", matrix_json(d.z)},
+                     {"u", matrix_json(d.u)},
+                     {"control_interpolation",
+                      d.control_interpolation == Interpolation::piecewise_constant ? "constant"
+                                                                                    : "linear"},
+                     {"nlp",
+                      {{"x", vector_json(d.nlp.x)},
+                       {"lambda", vector_json(d.nlp.lambda)},
+                       {"z_lower", vector_json(d.nlp.z_lower)},
+                       {"z_upper", vector_json(d.nlp.z_upper)}}}};
+  const nlohmann::json j{{"value", p.value},
+                         {"unknowns", vector_json(p.unknowns)},
+                         {"det_sign", p.det_sign},
+                         {"dtau_ds", p.dtau_ds},
+                         {"dy_dtau", vector_json(p.dy_dtau)},
+                         {"tangent", vector_json(p.tangent)},
+                         {"arclength_scale", vector_json(p.arclength_scale)},
+                         {"solution", sol}};
+  return j.dump(1) + "\n";
+}
+
+// The point stored in `file` at theta (the value of its path.csv row); nothing
+// when there is no point.json (a path written before it existed).
+std::optional<PathPoint> point_from_point_file(const PathSetup& s, const std::string& file,
+                                               double theta) {
+  std::ifstream in(file);
+  if (!in) return std::nullopt;
+  PathPoint p;
+  try {
+    const nlohmann::json j = nlohmann::json::parse(in);
+    p.value = j.at("value").get<double>();
+    if (p.value != theta) throw InputError(file + ": its value is not that of path.csv");
+    p.unknowns = vector_from(j.at("unknowns"));
+    p.det_sign = j.at("det_sign").get<double>();
+    p.dtau_ds = j.at("dtau_ds").get<double>();
+    p.dy_dtau = vector_from(j.at("dy_dtau"));
+    p.tangent = vector_from(j.at("tangent"));
+    p.arclength_scale = vector_from(j.at("arclength_scale"));
+    const nlohmann::json& sol = j.at("solution");
+    DirectSolution& d = p.solution;
+    d.summary.converged = true;
+    d.tf = sol.at("tf").get<double>();
+    d.s = sol.at("s").get<std::vector<double>>();
+    d.z = matrix_from(sol.at("z"));
+    d.u = matrix_from(sol.at("u"));
+    d.control_interpolation = sol.at("control_interpolation") == "constant"
+                                  ? Interpolation::piecewise_constant
+                                  : Interpolation::piecewise_linear;
+    const nlohmann::json& nlp = sol.at("nlp");
+    d.nlp.x = vector_from(nlp.at("x"));
+    d.nlp.lambda = vector_from(nlp.at("lambda"));
+    d.nlp.z_lower = vector_from(nlp.at("z_lower"));
+    d.nlp.z_upper = vector_from(nlp.at("z_upper"));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file + ": " + e.what());
+  }
+  p.ocp = s.ocp_at(theta);
+  const Ocp& ocp = *p.ocp;
+  const auto nodes = static_cast<Eigen::Index>(p.solution.s.size());
+  if (p.solution.z.rows() != ocp.nz() || p.solution.u.rows() != ocp.nu() ||
+      p.solution.z.cols() != nodes || p.solution.u.cols() != nodes || p.unknowns.size() == 0)
+    throw InputError(file + ": its dimensions are not those of " + ocp.data().name);
+  return p;
+}
+
 // path.csv and path.log as they grow; every step rewrites both atomically.
 struct PathFiles {
   std::filesystem::path dir;
@@ -278,19 +385,27 @@ Resume resume_from(const PathSetup& s, PathFiles& files) {
   for (std::size_t r = 0; r < rows.size(); ++r)
     if (rows[r].accepted == 1.0) accepted.push_back(r);
   if (accepted.empty()) throw InputError(file + ": no accepted step to resume from");
-  const auto step_file = [&](const PathRow& row) {
-    return (files.dir / ("step-" + std::to_string(static_cast<int>(row.step))) / "solution.json")
-        .string();
+  const auto step_file = [&](const PathRow& row, const char* name) {
+    return (files.dir / ("step-" + std::to_string(static_cast<int>(row.step))) / name).string();
+  };
+  // The exact point when its point.json is there; else the stored solution
+  // solved again (close, not the same bits).
+  const auto point_of = [&](const PathRow& row) {
+    if (auto p = point_from_point_file(s, step_file(row, "point.json"), row.value))
+      return std::move(*p);
+    return point_from_file(s, step_file(row, "solution.json"), row.value);
   };
   Resume r;
   const PathRow& last = rows[accepted.back()];
   r.first_index = static_cast<int>(rows.back().step);
-  r.step_size = last.step_size > 0 ? last.step_size : 0.0;
-  r.start = point_from_file(s, step_file(last), last.value);
+  r.step_size = rows.back().next_step_size > 0 ? rows.back().next_step_size
+                : last.step_size > 0         ? last.step_size
+                                             : 0.0;
+  r.start = point_of(last);
   if (accepted.size() >= 2) {
     const PathRow& prev = rows[accepted[accepted.size() - 2]];
     try {
-      r.before_start = point_from_file(s, step_file(prev), prev.value);
+      r.before_start = point_of(prev);
     } catch (const SolverError&) {
       r.before_start.reset();  // the secant starts over
     }
@@ -316,6 +431,7 @@ std::string write_step(const PathSetup& s, const PathStep& step, const std::file
     ind = indirect_block(inst.ocp, *p.indirect, step.step == 0 ? "path start" : "continuation step",
                          s.args.arcs);
   const nlohmann::json j = write_solution_files(step_dir, inst, p.solution, ind);
+  write_file_atomically((step_dir / "point.json").string(), point_text(p));
   const CostSplit& c = p.solution.cost;
   row.tf = p.solution.tf;
   row.cost = c.total;
@@ -350,10 +466,10 @@ std::string log_line(const ContinuePathOptions& a, const PathStep& s,
 }
 
 void write_status(const std::filesystem::path& dir, const ContinuePathOptions& a,
-                  const ContinuationResult* r) {
+                  const ContinuationResult* r, const char* unfinished = "running") {
   nlohmann::json j{{"arguments", arguments_json(a)}};
   if (r == nullptr) {
-    j["status"] = "running";
+    j["status"] = unfinished;
   } else {
     j["status"] = r->completed ? "completed" : "stopped";
     j["reason"] = r->reason;
@@ -401,6 +517,7 @@ ContinuePathSummary continue_path(const ContinuePathOptions& options,
     row.step_size = step.step_size;
     row.wall_s = step.wall_s;
     row.predictor_error = step.predictor_error;
+    row.next_step_size = step.next_step_size;
     // A resumed path's start is already the last row of path.csv.
     if (!resuming || step.message != "start") {
       const std::string mc_failure =
@@ -411,9 +528,14 @@ ContinuePathSummary continue_path(const ContinuePathOptions& options,
   };
   ContinuePathSummary summary;
   summary.dir = files.dir;
-  summary.result =
-      continue_solution(s.ocp_at, *r.start, s.options, on_step,
-                        r.before_start ? &*r.before_start : nullptr, r.first_index, r.step_size);
+  try {
+    summary.result =
+        continue_solution(s.ocp_at, *r.start, s.options, on_step,
+                          r.before_start ? &*r.before_start : nullptr, r.first_index, r.step_size);
+  } catch (const Interrupted&) {
+    write_status(files.dir, s.args, nullptr, "interrupted");
+    throw;
+  }
   write_status(files.dir, s.args, &summary.result);
   return summary;
 }

@@ -5,6 +5,7 @@
 //   DIR/path.csv          one PathRow per attempted step
 //   DIR/path.log          one line per step (why a step was rejected, events)
 //   DIR/step-<k>/         each accepted step's solution files (and Monte Carlo)
+//                         and point.json, the path point exactly (resume)
 //   DIR/continuation.json the arguments (read back by resume) and the status
 // (docs/file-formats.md).
 #include <filesystem>
@@ -60,11 +61,15 @@ struct PathRow {
          regularization = std::nan("");
   double predictor_error = 0, det_sign = std::nan(""), error_indicator = std::nan("");
   double mc_max_rel_err_mean = std::nan(""), mc_max_rel_err_cov = std::nan("");
+  // The step the path goes on with after this row (0: it ended here); what
+  // --resume continues with. NaN when read from a path.csv without the column.
+  double next_step_size = std::nan("");
 
   static std::vector<std::string> header(const Ocp& ocp);
   std::vector<double> values() const;
-  // A row of a path.csv written with header(ocp); InputError naming `file`
-  // when a column is missing.
+  // A row of a path.csv written with header(ocp) (or with it but the last
+  // column, as before next_step_size); InputError naming `file` when a column
+  // is missing.
   static PathRow parse(const CsvTable& table, std::size_t row, const Ocp& ocp,
                        const std::string& file);
 };

@@ -29,6 +29,15 @@ add_test(NAME PaperReducedMatchesTheReference
 set_tests_properties(PaperReducedMatchesTheReference PROPERTIES TIMEOUT 900 COST 1000
   LABELS regression ENVIRONMENT "STATLIN_PYTHONPATH=${CMAKE_BINARY_DIR}/python")
 
+# Faults from outside the program: signals, kill and resume, failed writes,
+# --max-wall, a NaN right-hand side (tests/cli/check_faults.py; docs/reliability.md).
+foreach(case signals resume write-error max-wall nan)
+  add_test(NAME Faults.${case}
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cli/check_faults.py
+    --bin $<TARGET_FILE:statlin> --work ${CMAKE_BINARY_DIR}/tests/faults-work ${case})
+  set_tests_properties(Faults.${case} PROPERTIES TIMEOUT 300 LABELS cli)
+endforeach()
+
 # The include direction of docs/architecture.md (and the check's own test).
 add_test(NAME Architecture.IncludesFollowTheLayers
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layers_test.py

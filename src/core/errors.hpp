@@ -1,6 +1,7 @@
 #pragma once
 // Typed errors inside the library; the CLI turns them into a one-line message
-// and an exit code (InputError -> 2, SolverError -> 1).
+// and an exit code (InputError -> 2, SolverError -> 1, OutputError -> 3,
+// Interrupted -> 128 + the signal).
 #include <atomic>
 #include <stdexcept>
 #include <string>
@@ -14,6 +15,13 @@ struct InputError : std::runtime_error {
 
 // A numerical method failed (integrator, Newton, NLP); the message says where and why.
 struct SolverError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// An output file could not be written (disk full, a file size limit, no
+// permission); the message names the file and the system's reason. The file
+// is left as it was before the write (io/atomic_file.hpp).
+struct OutputError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 

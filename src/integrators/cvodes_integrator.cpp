@@ -30,6 +30,7 @@ struct CallbackData {
   std::vector<double> u, F, Fz, Fu;
   std::string cvodes_message;
   double nonfinite_at = std::nan("");
+  int nonfinite_component = -1;  // the first component of z' that was not finite there
 
   double tf() const { return p[n_values]; }
 };
@@ -41,13 +42,14 @@ int rhs(realtype s, N_Vector y, N_Vector ydot, void* user) {
   d.ocp->rhs(N_VGetArrayPointer(y), d.u.data(), out);
   const double tf = d.tf();
   const int n = d.ocp->nz();
-  bool finite = true;
+  int nonfinite = -1;
   for (int i = 0; i < n; ++i) {
     out[i] *= tf;
-    finite = finite && std::isfinite(out[i]);
+    if (nonfinite < 0 && !std::isfinite(out[i])) nonfinite = i;
   }
-  if (!finite) {
+  if (nonfinite >= 0) {
     d.nonfinite_at = s;
+    d.nonfinite_component = nonfinite;
     return 1;  // recoverable: CVODES retries with a smaller step
   }
   return 0;
@@ -226,7 +228,10 @@ Trajectory CvodesIntegrator::integrate(const Eigen::VectorXd& z0, double tf, con
       std::ostringstream msg;
       msg << "CVODES failed at t = " << reached * tf << " s: " << sundials::cvodes_flag_name(flag);
       if (std::isfinite(data.nonfinite_at))
-        msg << " (the right-hand side is not finite at t = " << data.nonfinite_at * tf << " s)";
+        msg << " (the right-hand side is not finite at t = " << data.nonfinite_at * tf
+            << " s: the derivative of "
+            << ocp.state_column_names().at(static_cast<std::size_t>(data.nonfinite_component))
+            << ")";
       else if (!data.cvodes_message.empty())
         msg << " (CVODES, in normalised time s = t/tf: " << data.cvodes_message << ")";
       throw SolverError(msg.str());

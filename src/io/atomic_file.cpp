@@ -1,33 +1,48 @@
 #include "io/atomic_file.hpp"
 
+#include <fcntl.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <system_error>
 
 #include "core/errors.hpp"
 
 namespace statlin {
 
+namespace {
+
+// POSIX calls rather than a stream: a stream hides errno, and the message
+// must say "No space left on device" or "File too large".
+[[noreturn]] void fail(const std::string& path, const std::string& tmp, const char* what,
+                       int error) {
+  if (!tmp.empty()) ::unlink(tmp.c_str());
+  throw OutputError(path + ": " + what + ": " + std::strerror(error));
+}
+
+}  // namespace
+
 void write_file_atomically(const std::string& path, const std::string& contents) {
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError(path + ": cannot write");
-    out << contents;
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      throw InputError(path + ": write failed");
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) fail(path, "", "cannot write", errno);
+  const char* p = contents.data();
+  std::size_t left = contents.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const int error = errno;
+      ::close(fd);
+      fail(path, tmp, "write failed", error);
     }
+    p += n;
+    left -= static_cast<std::size_t>(n);
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw InputError(path + ": cannot rename into place");
-  }
+  if (::close(fd) != 0) fail(path, tmp, "write failed", errno);
+  if (::rename(tmp.c_str(), path.c_str()) != 0) fail(path, tmp, "cannot rename into place", errno);
 }
 
 void ensure_directory(const std::string& dir) {

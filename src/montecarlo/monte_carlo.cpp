@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <sstream>
 #include <cstring>
 #include <exception>
 #include <limits>
@@ -182,10 +183,21 @@ void simulate_sample(const Ocp& ocp, const SamplePlan p, SampleStream& rng, doub
     for (int step = 0; step < p.stride; ++step, u += nu, dw += nw) {
       ocp.sde_drift(x, u, b);
       ocp.dispersion(x, u, G);
+      bool finite = true;
       for (int r = 0; r < nx; ++r) {
         double noise = 0.0;
         for (int w = 0; w < nw; ++w) noise += G[r * nw_max + w] * dw[w];
         x[r] += b[r] * dt + noise;
+        finite = finite && std::isfinite(x[r]);
+      }
+      if (!finite) {
+        int r = 0;
+        while (std::isfinite(x[r])) ++r;
+        const double t = ((k - 1) * p.stride + step + 1) * dt;
+        std::ostringstream msg;
+        msg << "the state " << ocp.data().state_names[r] << " is not finite at t = " << t
+            << " s (its drift or dispersion at t = " << t - dt << " s was not)";
+        throw SolverError(msg.str());
       }
     }
     snapshot(k);
@@ -408,8 +420,12 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
       for (int j = 0; j < nx; ++j) s.xi0(j) = rng.normal();
       s.x = m0 + L * s.xi0;
       ++acc.count;
-      simulate_sample(ocp, plan, rng, s.x.data(), acc, s.sample,
-                      i < paths ? path_states[i].data() : nullptr);
+      try {
+        simulate_sample(ocp, plan, rng, s.x.data(), acc, s.sample,
+                        i < paths ? path_states[i].data() : nullptr);
+      } catch (const SolverError& e) {
+        throw SolverError("Monte Carlo: sample " + std::to_string(i) + ": " + e.what());
+      }
       block_results[blk]->norms.add(s.sample.norms.data());
       if (i < paths)
         path_control_norm.row(i) = Eigen::Map<const Eigen::RowVectorXd>(s.sample.norms.data(), M);

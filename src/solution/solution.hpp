@@ -31,6 +31,9 @@ struct NlpSummary {
   double objective = 0.0;
   double constraint_violation = 0.0;  // unscaled, max norm
   double dual_infeasibility = 0.0;    // unscaled, max norm
+  // Where the last evaluation that was not finite was (NlpProblem::
+  // describe_nonfinite); empty when every evaluation was finite.
+  std::string nonfinite;
   std::string report() const;
 };
 
