@@ -56,7 +56,7 @@ int main(int argc, char** argv) {
     return e.status;  // the process that failed reports
   } catch (const statlin::Interrupted& e) {
     const int sig = statlin::cli::interrupt_signal();
-    error = "interrupted by " + statlin::cli::signal_name(sig) + " (" + e.what() + ")";
+    error = "interrupted by " + statlin::cli::signal_name(sig) + ": " + e.what();
     code = 128 + (sig != 0 ? sig : SIGINT);
   } catch (const statlin::OutputError& e) {
     error = e.what(), code = 3;

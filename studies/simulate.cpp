@@ -30,11 +30,13 @@ void write_simulation_files(const std::filesystem::path& dir, const ProblemInsta
     mc_errors_text = mc_errors_csv(ocp, *simulation.mc, *simulation.errors);
   }
   ensure_directory(dir.string());
-  write_file_atomically((dir / "trajectory.csv").string(), trajectory_csv(ocp, simulation.sl));
+  std::vector<std::pair<std::string, std::string>> files{
+      {(dir / "trajectory.csv").string(), trajectory_csv(ocp, simulation.sl)}};
   if (simulation.mc) {
-    write_file_atomically((dir / "mc.json").string(), mc_json_text);
-    write_file_atomically((dir / "mc_errors.csv").string(), mc_errors_text);
+    files.emplace_back((dir / "mc.json").string(), mc_json_text);
+    files.emplace_back((dir / "mc_errors.csv").string(), mc_errors_text);
   }
+  write_files_atomically(files);
 }
 
 MonteCarloStudy monte_carlo(const std::string& solution_path, const MonteCarloOptions& options) {
@@ -66,11 +68,12 @@ MonteCarloStudy monte_carlo(const std::string& solution_path, const MonteCarloOp
 void write_monte_carlo_files(const std::filesystem::path& dir, const MonteCarloStudy& study) {
   const Ocp& ocp = *study.problem.ocp;
   ensure_directory(dir.string());
-  write_file_atomically((dir / "mc.json").string(), study.json.dump(2) + "\n");
-  write_file_atomically((dir / "mc_errors.csv").string(),
-                        mc_errors_csv(ocp, study.result, study.errors));
+  std::vector<std::pair<std::string, std::string>> files{
+      {(dir / "mc.json").string(), study.json.dump(2) + "\n"},
+      {(dir / "mc_errors.csv").string(), mc_errors_csv(ocp, study.result, study.errors)}};
   if (!study.result.path_states.empty())
-    write_file_atomically((dir / "samples.csv").string(), samples_csv(ocp, study.result));
+    files.emplace_back((dir / "samples.csv").string(), samples_csv(ocp, study.result));
+  write_files_atomically(files);
 }
 
 }  // namespace statlin

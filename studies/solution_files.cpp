@@ -116,9 +116,9 @@ nlohmann::json write_solution_files(const std::filesystem::path& dir,
   if (extra.is_object())
     for (const auto& [key, value] : extra.items()) j[key] = value;
   ensure_directory(dir.string());
-  write_file_atomically((dir / "solution.json").string(), j.dump(2) + "\n");
-  write_file_atomically((dir / "trajectory.csv").string(),
-                        solution_trajectory_csv(*problem.ocp, solution));
+  write_files_atomically(
+      {{(dir / "solution.json").string(), j.dump(2) + "\n"},
+       {(dir / "trajectory.csv").string(), solution_trajectory_csv(*problem.ocp, solution)}});
   return j;
 }
 

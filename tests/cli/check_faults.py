@@ -115,7 +115,7 @@ def case_signals(a):
     run([a.bin, "solve", "linear_oscillator", "--nodes", "10", "--out", osc])
     control = os.path.join(work, "di_control.csv")
     with open(control, "w") as f:
-        f.write("t,a\n0,6\n1,-6\n")
+        f.write("t,u_a\n0,6\n1,-6\n")
     long_runs = {
         # tol = 1e-300 is never reached: IPOPT iterates until stopped.
         "solve direct": ["solve", P5, "--nodes", "100", "--tol", "1e-300", "--max-iter", "100000"],
@@ -257,28 +257,28 @@ def case_write_error(a):
             expect=3, limit_bytes=1024)
     line = one_line(r.stderr)
     print("mc:", line)
-    check("mc.json" in line and "File too large" in line, line)
+    check(mc_out in line and "File too large" in line, line)
     check(files_under(out) == before, "mc: the earlier files changed")
 
     path = fresh(os.path.join(work, "we-continue"))
     run([a.bin, "continue", "double_integrator", "--param", "time_weight", "--from", "1", "--to",
          "100", "--set", "tf_free=true", "--max-steps", "2", "--out", path], expect=1)
     before = files_under(path)
-    # Under the limit the path goes on until a file outgrows it: the step's
-    # files or path.csv; the files already there stay as they were.
-    size = max(len(v) for v in before.values())
+    # A limit just above path.csv: the next step's first file (larger) fails,
+    # and every file already there stays as it was (path.csv is rewritten
+    # after the step's files, so it never names the failed step).
+    size = len(before["path.csv"]) + 1
     r = run([a.bin, "continue", "--resume", path], expect=3, limit_bytes=size)
     line = one_line(r.stderr)
     print("continue:", line)
     check(path in line and "File too large" in line, line)
     after = files_under(path)
     for name, data in before.items():
-        if name in after and after[name] != data and name not in ("path.csv", "path.log",
-                                                                  "continuation.json"):
-            fail(f"continue: {name} of an earlier step changed")
-    check(after["path.csv"].startswith(before["path.csv"].rstrip(b"\n").split(b"\n")[0]),
-          "continue: path.csv is not a complete table")
+        if after.get(name) != data and name != "continuation.json":
+            fail(f"continue: {name} changed")
     no_temporaries(path)
+    # The path resumes from there once the limit is gone.
+    run([a.bin, "continue", "--resume", path])
 
 
 # ---- max-wall --------------------------------------------------------------------------------
@@ -328,7 +328,7 @@ def case_nan(a):
     work = a.work
     control = os.path.join(work, "nan_control.csv")
     with open(control, "w") as f:
-        f.write("t,a\n0,6\n1,-6\n")
+        f.write("t,u_a\n0,6\n1,-6\n")
     fault = ["--set", "fault_nan_beyond=0.5"]
     runs = {
         "simulate": ["simulate", "double_integrator", "--control", control] + fault,
