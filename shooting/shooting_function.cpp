@@ -210,8 +210,13 @@ int guarded(FlowCallback& c, double s, Body body) {
 int flow_rhs(realtype s, N_Vector y, N_Vector ydot, void* user) {
   auto& c = *static_cast<FlowCallback*>(user);
   if (c.deadline && std::chrono::steady_clock::now() > *c.deadline) {
+    // With the last recoverable failure: the integration may have crawled
+    // against it (a right-hand side that is not finite beyond some time).
     c.fatal = std::make_exception_ptr(SolverError(
-        "wall-time limit reached inside an integration (t = " + format_time(s * c.tf) + " s)"));
+        "wall-time limit reached inside an integration (t = " + format_time(s * c.tf) + " s" +
+        (c.failure.empty() ? std::string()
+                           : "; at t = " + format_time(c.failure_s * c.tf) + " s: " + c.failure) +
+        ")"));
     return -1;
   }
   return guarded(c, s, [&] {

@@ -7,6 +7,7 @@
 #include <optional>
 #include <sstream>
 
+#include "core/clock.hpp"
 #include "core/errors.hpp"
 #include "io/atomic_file.hpp"
 #include "io/solution_file.hpp"
@@ -245,7 +246,10 @@ PathPoint first_point(const PathSetup& s) {
   const DirectSolution direct = solve_collocation(s.ocp_at(a.from), d, nullptr);
   if (!direct.summary.converged)
     throw SolverError("the collocation that initialises the path did not converge (" +
-                      direct.summary.termination + ")");
+                      direct.summary.termination + ")" +
+                      (direct.summary.nonfinite.empty()
+                           ? std::string()
+                           : "; last non-finite evaluation: " + direct.summary.nonfinite));
   return indirect_start(s.ocp_at, a.from, guess_from_direct(direct), s.options.indirect);
 }
 
@@ -485,7 +489,12 @@ void write_status(const std::filesystem::path& dir, const ContinuePathOptions& a
 
 ContinuePathSummary continue_path(const ContinuePathOptions& options,
                                   const PathProgress& progress) {
-  const PathSetup s(options);
+  const auto t0 = Clock::now();
+  PathSetup s(options);
+  // --max-wall bounds the whole run: the start's solve and the path after it.
+  s.options.direct.ipopt.max_wall_s = std::min(s.options.direct.ipopt.max_wall_s, s.args.max_wall);
+  s.options.indirect.newton.max_wall_s =
+      std::min(s.options.indirect.newton.max_wall_s, s.args.max_wall);
 
   const bool resuming = !s.args.resume.empty();
   PathFiles files{s.args.out, PathRow::header(*s.base.ocp), {}, {}};
@@ -528,6 +537,7 @@ ContinuePathSummary continue_path(const ContinuePathOptions& options,
   };
   ContinuePathSummary summary;
   summary.dir = files.dir;
+  s.options.max_wall_s = std::max(1e-9, s.args.max_wall - seconds_since(t0));
   try {
     summary.result =
         continue_solution(s.ocp_at, *r.start, s.options, on_step,

@@ -29,7 +29,10 @@ Solution solve_indirectly(std::shared_ptr<const Ocp> ocp, const SolveOptions& op
         solve_collocation(ocp, options.direct, start.guess ? &*start.guess : nullptr);
     if (!direct.summary.converged)
       throw SolverError("the collocation that initialises the indirect method did not converge (" +
-                        direct.summary.termination + ")");
+                        direct.summary.termination + ")" +
+                        (direct.summary.nonfinite.empty()
+                             ? std::string()
+                             : "; last non-finite evaluation: " + direct.summary.nonfinite));
     guess = guess_from_direct(direct);
     out.initialisation = "collocation, " + std::to_string(options.direct.nodes) + " nodes";
   }

@@ -134,7 +134,7 @@ def case_signals(a):
     for i, (name, args) in enumerate(long_runs.items()):
         for sig in (kinds if a.all else (kinds[i % 2],)):
             out = fresh(os.path.join(work, "sig-" + name.replace(" ", "-")))
-            p, err, latency = interrupt([a.bin] + args + ["--out", out], sig, 1.5)
+            p, err, latency = interrupt([a.bin] + args + ["--out", out], sig, 1.0)
             worst = max(worst, latency)
             print(f"{name:24s} {signal.Signals(sig).name:8s} exit {p.returncode} "
                   f"{latency:.2f} s after the signal")
@@ -293,7 +293,7 @@ def case_max_wall(a):
     work = a.work
     start = fresh(os.path.join(work, "mw-start"))
     run([a.bin, "solve", P5, "--nodes", "20", "--out", start])
-    budget = 4.0
+    budget = 2.0
     cases = {
         "direct": ["solve", P5, "--nodes", "100", "--tol", "1e-300", "--max-iter", "100000"],
         "multiple-shooting": ["solve", P5, "--method", "multiple-shooting", "--tol", "1e-300",
@@ -304,17 +304,20 @@ def case_max_wall(a):
     for name, args in cases.items():
         out = fresh(os.path.join(work, "mw-" + name))
         _, wall = timed([a.bin] + args + ["--max-wall", str(budget), "--out", out], expect=1)
-        summary = json.load(open(os.path.join(out, "solution.json")))["summary"]
+        solution = json.load(open(os.path.join(out, "solution.json")))
+        summary = solution["summary"]
         print(f"solve {name:18s} --max-wall {budget:g}: {wall:.2f} s "
-              f"({100 * (wall / budget - 1):+.0f}%), {summary['termination']}")
-        check(not summary["converged"], f"{name}: converged under the limit?")
+              f"({100 * (wall / budget - 1):+.0f}%), {summary['termination']}, solver "
+              f"{summary['wall_s']:.2f} s")
+        check(not solution["converged"], f"{name}: converged under the limit?")
         check("Wall" in summary["termination"] or "wall" in summary["termination"],
               f"{name}: termination {summary['termination']}")
         check(wall < 2 * budget + 2, f"{name}: {wall:.1f} s for a {budget:g} s budget")
     out = fresh(os.path.join(work, "mw-continue"))
-    r, wall = timed([a.bin, "continue", P7, "--param", "eps", "--from", "0.5", "--to", "0.005",
-                     "--method", "direct", "--nodes", "30", "--max-wall", str(budget), "--out",
-                     out], expect=1)
+    # Steps of at most 0.05 in log(eps) over a factor 1000: 140 steps or more.
+    r, wall = timed([a.bin, "continue", P7, "--param", "eps", "--from", "0.5", "--to", "0.0005",
+                     "--method", "direct", "--nodes", "30", "--max-step", "0.05", "--max-wall",
+                     str(budget), "--out", out], expect=1)
     reason = json.load(open(os.path.join(out, "continuation.json")))["reason"]
     print(f"continue direct          --max-wall {budget:g}: {wall:.2f} s "
           f"({100 * (wall / budget - 1):+.0f}%), {reason}")
@@ -333,8 +336,12 @@ def case_nan(a):
     runs = {
         "simulate": ["simulate", "double_integrator", "--control", control] + fault,
         "solve direct": ["solve", "double_integrator"] + fault,
+        # Each failed interval integration runs CVODES to its step limit
+        # against the NaN: seconds per IPOPT iteration, so a small grid and
+        # --max-wall (the message is the same).
         "solve multiple-shooting": ["solve", "double_integrator", "--method",
-                                    "multiple-shooting"] + fault,
+                                    "multiple-shooting", "--nodes", "6", "--max-wall",
+                                    "2"] + fault,
         "solve indirect": ["solve", "double_integrator", "--method", "indirect"] + fault,
     }
     good = fresh(os.path.join(work, "nan-good"))
@@ -347,21 +354,33 @@ def case_nan(a):
     faulty = os.path.join(work, "nan-solution.json")
     json.dump(solution, open(faulty, "w"))
     runs["mc"] = ["mc", faulty, "--samples", "100"]
+    if a.all:
+        # The shooting itself from a good start (12 s: the flow crawls
+        # against the NaN until the wall-time limit, which it overshoots).
+        runs["solve indirect --init"] = ["solve", "double_integrator", "--method", "indirect",
+                                         "--init", os.path.join(good, "solution.json"),
+                                         "--max-wall", "2"] + fault
     for name, args in runs.items():
         out = fresh(os.path.join(work, "nan-" + name.replace(" ", "-")))
         r = run([a.bin] + args + ["--out", out], expect=1)
         line = one_line(r.stderr)
         print(f"{name:24s} {line}")
+        # The quantity: v's derivative (m_v, the mean of v, in the SL
+        # moments; v itself in the Monte Carlo), and the time.
         check("not finite" in line and " t = " in line, f"{name}: {line}")
-        check("v'" in line or "x'" in line or "dx" in line or "v" in line, f"{name}: {line}")
+        check("derivative of m_v" in line or "state v is not finite" in line
+              or "H is not finite" in line, f"{name}: {line}")
 
 
 def main():
+    sys.stdout.reconfigure(line_buffering=True)
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin", required=True)
     ap.add_argument("--work", required=True)
     ap.add_argument("--seed", type=int)
-    ap.add_argument("--all", action="store_true", help="signals: both signals for every command")
+    ap.add_argument("--all", action="store_true",
+                    help="signals: both signals for every command; nan: also the shooting from "
+                    "a good start (12 s)")
     ap.add_argument("case", choices=["signals", "resume", "write-error", "max-wall", "nan"])
     a = ap.parse_args()
     a.work = os.path.abspath(os.path.join(a.work, a.case))
