@@ -63,10 +63,10 @@ void report_solve(const Solution& solution, const std::filesystem::path& dir) {
   if (!sol.summary.converged)
     std::cerr << "statlin: " << (solution.indirect ? "the shooting" : "the NLP")
               << " did not converge (" << sol.summary.termination << ")"
-              << (sol.summary.nonfinite.empty() ? "" : "; last non-finite evaluation: " +
-                                                           sol.summary.nonfinite)
-              << "; diagnostics in "
-              << (dir / "solution.json").string() << "\n";
+              << (sol.summary.nonfinite.empty()
+                      ? ""
+                      : "; last non-finite evaluation: " + sol.summary.nonfinite)
+              << "; diagnostics in " << (dir / "solution.json").string() << "\n";
 }
 
 // The final standard deviations, SL beside Monte Carlo with its 95% interval.

@@ -38,9 +38,13 @@ void install_interrupt_handlers() {
   std::signal(SIGXFSZ, SIG_IGN);
 }
 
-StopFlag interrupt_flag() { return &stop_flag; }
+StopFlag interrupt_flag() {
+  return &stop_flag;
+}
 
-int interrupt_signal() { return received.load(); }
+int interrupt_signal() {
+  return received.load();
+}
 
 void throw_if_interrupted() {
   if (stop_requested(interrupt_flag())) throw Interrupted("interrupted after the computation");

@@ -138,8 +138,7 @@ class CollocationNlp final : public NlpProblem {
       o.rhs(z, u, dz.data());
       for (int i = 0; i < nz_; ++i)
         if (!std::isfinite(dz[i]))
-          return "the right-hand side is not finite" + at.str() + ": the derivative of " +
-                 names[i];
+          return "the right-hand side is not finite" + at.str() + ": the derivative of " + names[i];
     }
     return {};
   }

@@ -4,9 +4,9 @@
 #include <array>
 #include <chrono>
 #include <cmath>
-#include <sstream>
 #include <limits>
 #include <nlopt.hpp>
+#include <sstream>
 
 #include "core/clock.hpp"
 #include "core/errors.hpp"
@@ -284,8 +284,8 @@ bool MultipleShootingNlp::integrate_intervals(const double* x, IntervalFlows& f)
         t = integrators_[thread]->integrate(zk, Tk, law, output, request);
       } catch (const SolverError& e) {
         std::ostringstream where;
-        where << "interval " << k << " (from t = " << k * Tk << " s, the times below within it): "
-              << e.what();
+        where << "interval " << k << " (from t = " << k * Tk
+              << " s, the times below within it): " << e.what();
         throw SolverError(where.str());
       }
       f.z_mid[k] = t.z.col(0);

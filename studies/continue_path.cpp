@@ -48,10 +48,10 @@ ContinuePathOptions stored_arguments(const std::string& dir, ContinuePathOptions
 std::vector<std::string> PathRow::header(const Ocp& ocp) {
   std::vector<std::string> h{"step", "value", "accepted", "converged", "tf", "cost"};
   for (const auto& s : ocp.data().state_names) h.push_back("std_" + s);
-  for (const char* c : {"iterations", "residual", "step_size", "wall_s", "fuel", "terminal_cov",
-                        "running_cov", "regularization", "predictor_error", "det_sign",
-                        "error_indicator", "mc_max_rel_err_mean", "mc_max_rel_err_cov",
-                        "next_step_size"})
+  for (const char* c :
+       {"iterations", "residual", "step_size", "wall_s", "fuel", "terminal_cov", "running_cov",
+        "regularization", "predictor_error", "det_sign", "error_indicator", "mc_max_rel_err_mean",
+        "mc_max_rel_err_cov", "next_step_size"})
     h.push_back(c);
   return h;
 }
@@ -289,18 +289,18 @@ Eigen::MatrixXd matrix_from(const nlohmann::json& j) {
 
 std::string point_text(const PathPoint& p) {
   const DirectSolution& d = p.solution;
-  nlohmann::json sol{{"tf", d.tf},
-                     {"s", d.s},
-                     {"z", matrix_json(d.z)},
-                     {"u", matrix_json(d.u)},
-                     {"control_interpolation",
-                      d.control_interpolation == Interpolation::piecewise_constant ? "constant"
-                                                                                    : "linear"},
-                     {"nlp",
-                      {{"x", vector_json(d.nlp.x)},
-                       {"lambda", vector_json(d.nlp.lambda)},
-                       {"z_lower", vector_json(d.nlp.z_lower)},
-                       {"z_upper", vector_json(d.nlp.z_upper)}}}};
+  nlohmann::json sol{
+      {"tf", d.tf},
+      {"s", d.s},
+      {"z", matrix_json(d.z)},
+      {"u", matrix_json(d.u)},
+      {"control_interpolation",
+       d.control_interpolation == Interpolation::piecewise_constant ? "constant" : "linear"},
+      {"nlp",
+       {{"x", vector_json(d.nlp.x)},
+        {"lambda", vector_json(d.nlp.lambda)},
+        {"z_lower", vector_json(d.nlp.z_lower)},
+        {"z_upper", vector_json(d.nlp.z_upper)}}}};
   const nlohmann::json j{{"value", p.value},
                          {"unknowns", vector_json(p.unknowns)},
                          {"det_sign", p.det_sign},
@@ -403,8 +403,8 @@ Resume resume_from(const PathSetup& s, PathFiles& files) {
   const PathRow& last = rows[accepted.back()];
   r.first_index = static_cast<int>(rows.back().step);
   r.step_size = rows.back().next_step_size > 0 ? rows.back().next_step_size
-                : last.step_size > 0         ? last.step_size
-                                             : 0.0;
+                : last.step_size > 0           ? last.step_size
+                                               : 0.0;
   r.start = point_of(last);
   if (accepted.size() >= 2) {
     const PathRow& prev = rows[accepted[accepted.size() - 2]];
