@@ -46,6 +46,13 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("continue")) code = continuation();
     if (app.got_subcommand("compare")) code = compare();
     if (app.got_subcommand("pmp")) code = pmp();
+    // A command without stop checks (compare, pmp, single shooting) ran to
+    // its end: its files are whole, but the signal is still reported.
+    if (const int sig = statlin::cli::interrupt_signal(); sig != 0) {
+      error = "interrupted by " + statlin::cli::signal_name(sig) +
+              " after the command's last stop check; the files it wrote are complete";
+      code = 128 + sig;
+    }
   } catch (const CLI::CallForHelp& e) {
     code = group.rank == 0 ? app.exit(e) : 0;
   } catch (const CLI::CallForAllHelp& e) {

@@ -133,6 +133,7 @@ TEST(PathRow, WritesAndReadsBackEveryColumn) {
   row.residual = 1e-12;
   row.det_sign = -1;
   row.mc_max_rel_err_cov = 0.125;
+  row.next_step_size = 0.375;
   const auto header = PathRow::header(*ocp);
   ASSERT_EQ(header.size(), row.values().size());
   CsvTable table;
@@ -142,6 +143,13 @@ TEST(PathRow, WritesAndReadsBackEveryColumn) {
   const auto a = row.values(), b = back.values();
   for (std::size_t i = 0; i < a.size(); ++i)
     EXPECT_TRUE(a[i] == b[i] || (std::isnan(a[i]) && std::isnan(b[i]))) << header[i];
+  // A path.csv written before next_step_size still reads (the column NaN).
+  CsvTable older = table;
+  older.header.pop_back();
+  older.rows[0].pop_back();
+  const PathRow old_row = PathRow::parse(older, 0, *ocp, "path.csv");
+  EXPECT_EQ(old_row.mc_max_rel_err_cov, 0.125);
+  EXPECT_TRUE(std::isnan(old_row.next_step_size));
   table.header[1] = "theta";
   EXPECT_THROW(PathRow::parse(table, 0, *ocp, "path.csv"), InputError);
 }
