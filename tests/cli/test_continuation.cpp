@@ -5,6 +5,7 @@
 // tests/regression/test_continuation.cpp and tests/unit/test_continuation.cpp.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -118,10 +119,17 @@ TEST(ContinueCommand, MonteCarloOnEveryStepOfALinearProblemMatchesTheSL) {
       tmp);
   ASSERT_EQ(r.code, 0) << r.err;
   const CsvTable t = read_csv(dir + "/path.csv", true);
+  const auto column = [&](const std::string& name) {
+    const auto it = std::find(t.header.begin(), t.header.end(), name);
+    EXPECT_NE(it, t.header.end()) << name;
+    return static_cast<std::size_t>(it - t.header.begin());
+  };
+  const std::size_t cov_column = column("mc_max_rel_err_cov");
+  const std::size_t indicator_column = column("error_indicator");
   int with_mc = 0;
   for (const auto& row : t.rows) {
     if (row[2] != 1.0) continue;
-    const double e_cov = row[t.header.size() - 1], indicator = row[t.header.size() - 3];
+    const double e_cov = row.at(cov_column), indicator = row.at(indicator_column);
     EXPECT_TRUE(std::isfinite(e_cov));
     EXPECT_LT(e_cov, 0.3);
     EXPECT_GE(indicator, 0.0);
