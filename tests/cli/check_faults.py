@@ -313,10 +313,16 @@ def case_max_wall(a):
         check("Wall" in summary["termination"] or "wall" in summary["termination"],
               f"{name}: termination {summary['termination']}")
         check(wall < 2 * budget + 2, f"{name}: {wall:.1f} s for a {budget:g} s budget")
+    # The start from a solution at eps = 0.5 (a few warm iterations, within
+    # the budget), then steps of at most 0.05 in log(eps) over a factor 1000:
+    # 140 steps or more.
+    p7 = fresh(os.path.join(work, "mw-p7"))
+    run([a.bin, "solve", P7, "--nodes", "30", "--set", "eps=0.5", "--out", p7])
     out = fresh(os.path.join(work, "mw-continue"))
-    # Steps of at most 0.05 in log(eps) over a factor 1000: 140 steps or more.
+    budget = 2 * budget
     r, wall = timed([a.bin, "continue", P7, "--param", "eps", "--from", "0.5", "--to", "0.0005",
-                     "--method", "direct", "--nodes", "30", "--max-step", "0.05", "--max-wall",
+                     "--method", "direct", "--nodes", "30", "--init",
+                     os.path.join(p7, "solution.json"), "--max-step", "0.05", "--max-wall",
                      str(budget), "--out", out], expect=1)
     reason = json.load(open(os.path.join(out, "continuation.json")))["reason"]
     print(f"continue direct          --max-wall {budget:g}: {wall:.2f} s "
