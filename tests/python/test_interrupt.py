@@ -78,7 +78,7 @@ def test_ctrl_c_interrupts_a_continuation_and_leaves_its_files_whole(tmp_path):
                               max_steps=10**6, nodes=30)
     assert time.monotonic() - t0 < 15
     assert not glob.glob(str(out / "**" / "*.tmp.*"), recursive=True)
-    assert json.loads((out / "continuation.json").read_text())["status"] == "running"
+    assert json.loads((out / "continuation.json").read_text())["status"] == "interrupted"
     rows = (out / "path.csv").read_text().splitlines()
     assert len(rows) >= 3  # header, the start and at least one step
     steps = sorted(out.glob("step-*"))
