@@ -115,12 +115,15 @@ def test_a_loaded_solution_saves_with_the_writers_messages_and_leaves_no_tempora
     # solution.json.tmp.<pid> left when the rename failed); now by the library.
     loaded, fresh = statlin.load(saved[0]), statlin.solve(LO, nodes=12)
     (tmp_path / "afile").write_text("x")
-    for target in ["afile", "afile/sub", "sj", "tj"]:
+    # A folder that cannot be made is bad input (ValueError); a file that
+    # cannot be written in it (a directory in its place) an OSError.
+    for target, error in [("afile", ValueError), ("afile/sub", ValueError), ("sj", OSError),
+                          ("tj", OSError)]:
         (tmp_path / "sj" / "solution.json").mkdir(parents=True, exist_ok=True)
         (tmp_path / "tj" / "trajectory.csv").mkdir(parents=True, exist_ok=True)
         messages = []
         for solution in (fresh, loaded):
-            with pytest.raises(ValueError) as e:
+            with pytest.raises(error) as e:
                 solution.save(tmp_path / target)
             messages.append(str(e.value))
         assert messages[0] == messages[1], target
