@@ -5,8 +5,10 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "cli/commands.hpp"
+#include "cli/interrupt.hpp"
 #include "core/errors.hpp"
 #include "direct/collocation.hpp"
 #include "studies/sweep.hpp"
@@ -63,7 +65,16 @@ Action add_sweep_command(CLI::App& app, const ProcessGroup& group) {
       for (const auto& g : a->grid) options.grid.push_back(parse_grid_axis(g));
       if (!a->along.empty()) parse_along(a->along, options);
     }
-    const SweepSummary s = run_sweep(options);
+    options.stop = interrupt_flag();
+    const std::string dir = options.resume.empty() ? options.out : options.resume;
+    std::optional<SweepSummary> swept;
+    try {
+      swept = run_sweep(options);
+    } catch (const Interrupted& e) {
+      rethrow_interrupted(
+          e, "the complete points are in " + dir + "; resume with: statlin sweep --resume " + dir);
+    }
+    const SweepSummary& s = *swept;
     long converged = 0;
     for (const auto& r : s.rows) converged += r.status == "converged" ? 1 : 0;
     if (group.rank != 0) return converged == static_cast<long>(s.rows.size()) ? 0 : 1;
