@@ -3,6 +3,12 @@
 // on the open-loop powered descent (paper Problem 5) and on the saturated
 // feedback problem (Problem 7, exact saturation in the SDE).
 //
+//   BM_MonteCarlo/...        the default engine: lanes::kWidth samples per
+//                            lanes::Pack (core/lanes.hpp), 1 and 2 threads
+//   BM_MonteCarloScalar/...  the engine of earlier versions, one sample per
+//                            call (MonteCarloOptions::lanes = false), 1 thread:
+//                            the baseline of the same run
+//
 // Counters (rates over wall-clock time, hence UseRealTime):
 //   sample_steps/s             samples x steps / wall time
 //   sample_steps/s/thread      the same divided by the thread count
@@ -33,7 +39,7 @@ constexpr long kSamples = 2048;  // 128 blocks of 16: ~0.4 s with one thread (op
 constexpr int kSteps = 6000;     // a multiple of outputs - 1 = 200
 constexpr int kOutputs = 201;
 
-void BM_MonteCarlo(benchmark::State& state, const std::string& problem) {
+void run_benchmark(benchmark::State& state, const std::string& problem, bool lanes) {
   const int threads = static_cast<int>(state.range(0));
   const auto ocp = statlin::load_problem(problem, {}).ocp;
   const ControlLaw law = ocp->nu() == 2 ? thrust_law() : feedback_law();
@@ -42,6 +48,7 @@ void BM_MonteCarlo(benchmark::State& state, const std::string& problem) {
   options.steps = kSteps;
   options.outputs = kOutputs;
   options.threads = threads;
+  options.lanes = lanes;
   double checksum = 0.0, work = 0.0, cpu = 0.0;
   for (auto _ : state) {
     const double cpu_start = process_cpu_seconds();
@@ -62,6 +69,14 @@ void BM_MonteCarlo(benchmark::State& state, const std::string& problem) {
   state.counters["samples"] = static_cast<double>(kSamples);
   state.counters["steps"] = kSteps;
 }
+
+void BM_MonteCarlo(benchmark::State& state, const std::string& problem) {
+  run_benchmark(state, problem, true);
+}
+void BM_MonteCarloScalar(benchmark::State& state, const std::string& problem) {
+  run_benchmark(state, problem, false);
+}
+
 BENCHMARK_CAPTURE(BM_MonteCarlo, open_loop, std::string("powered_descent_open_loop"))
     ->Arg(1)
     ->Arg(2)
@@ -71,6 +86,16 @@ BENCHMARK_CAPTURE(BM_MonteCarlo, open_loop, std::string("powered_descent_open_lo
 BENCHMARK_CAPTURE(BM_MonteCarlo, saturated, std::string("powered_descent_saturated"))
     ->Arg(1)
     ->Arg(2)
+    ->ArgName("threads")
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_MonteCarloScalar, open_loop, std::string("powered_descent_open_loop"))
+    ->Arg(1)
+    ->ArgName("threads")
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_MonteCarloScalar, saturated, std::string("powered_descent_saturated"))
+    ->Arg(1)
     ->ArgName("threads")
     ->UseRealTime()
     ->Unit(benchmark::kMillisecond);

@@ -70,7 +70,11 @@ struct DoubleIntegrator {
   }
   template <class T>
   void path_constraints(const T*, const T*, const T*, T*) const {}
-  void sde_drift(const double* x, const double* u, double* dx) const { f(x, u, dx); }
+  template <class T>
+  void sde_drift(const T* x, const T* u, T* dx) const {
+    f(x, u, dx);
+  }
+  static constexpr bool sde_lanes = true;
   double control_norm(const double*, const double* u) const { return std::abs(u[0]); }
 
   // The closed-form solution for a fixed tf.

@@ -75,7 +75,11 @@ struct LinearOscillator {
   }
   template <class T>
   void path_constraints(const T*, const T*, const T*, T*) const {}
-  void sde_drift(const double* x, const double* u, double* dx) const { f(x, u, dx); }
+  template <class T>
+  void sde_drift(const T* x, const T* u, T* dx) const {
+    f(x, u, dx);
+  }
+  static constexpr bool sde_lanes = true;
   double control_norm(const double*, const double* u) const { return std::abs(u[0]); }
 
   // The matrices of the linear SDE, for closed-form checks.

@@ -57,6 +57,7 @@ struct NoisyUnicycle {
     for (int i = 0; i < nx * nw_max; ++i) g[i] = T(0.0);
     for (int i = 0; i < nx; ++i) g[i * nw_max + i] = T(sigma_[i]);
   }
+  static constexpr bool sde_lanes = true;
   // R(u); the library adds tr(Q P) and tr(Qf P(tf)).
   template <class T>
   T regularization(const T* u) const {

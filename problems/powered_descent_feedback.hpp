@@ -210,11 +210,15 @@ struct PoweredDescentFeedback {
       (void)m, (void)P, (void)nu, (void)c;
     }
   }
-  void sde_drift(const double* x, const double* nu, double* dx) const {
-    const double n = exact_saturation(norm_command(x, nu), p_.umin, p_.umax);
-    const double a = angle_command(x, nu);
-    powered_descent::dynamics(p_, x, n * std::cos(a), n * std::sin(a), n, dx);
+  template <class T>
+  void sde_drift(const T* x, const T* nu, T* dx) const {
+    using std::cos;
+    using std::sin;
+    const T n = exact_saturation(norm_command(x, nu), p_.umin, p_.umax);
+    const T a = angle_command(x, nu);
+    powered_descent::dynamics(p_, x, n * cos(a), n * sin(a), n, dx);
   }
+  static constexpr bool sde_lanes = true;
   double control_norm(const double* m, const double* nu) const { return thrust_norm(m, nu); }
   // What sde_drift applies: the exact saturation of the command at x.
   double applied_control_norm(const double* x, const double* nu) const {

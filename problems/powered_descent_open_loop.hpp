@@ -65,7 +65,11 @@ struct PoweredDescentOpenLoop {
     c[0] = n2 - p_.umin * p_.umin;
     c[1] = p_.umax * p_.umax - n2;
   }
-  void sde_drift(const double* x, const double* u, double* dx) const { f(x, u, dx); }
+  template <class T>
+  void sde_drift(const T* x, const T* u, T* dx) const {
+    f(x, u, dx);
+  }
+  static constexpr bool sde_lanes = true;
   double control_norm(const double*, const double* u) const { return std::hypot(u[0], u[1]); }
 
   const powered_descent::Parameters& parameters() const { return p_; }

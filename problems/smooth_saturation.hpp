@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/lanes.hpp"
+
 namespace statlin {
 
 template <class T>
@@ -16,6 +18,10 @@ T smooth_saturation(const T& s, double a, double b, double eps) {
 
 inline double exact_saturation(double s, double a, double b) {
   return std::clamp(s, a, b);
+}
+// The same per lane (lanes::min and max are std::min and max, so std::clamp).
+inline lanes::Pack exact_saturation(const lanes::Pack& s, double a, double b) {
+  return min(max(s, lanes::Pack(a)), lanes::Pack(b));
 }
 
 }  // namespace statlin

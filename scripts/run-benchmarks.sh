@@ -103,17 +103,22 @@ if none is not None:
 if ad is not None and dq is not None:
     print(f"  with 21 sensitivities: AD {ad / 1e6:.2f} ms, DQ {dq / 1e6:.2f} ms, AD/DQ time ratio {ad / dq:.2f}")
     print(f"  sensitivity overhead over the plain integration: AD x{ad / none:.1f}, DQ x{dq / none:.1f}")
-print("Monte Carlo (target >= 20 M sample-steps/s per thread, 2 threads >= 1.8 x 1 thread):")
+print("Monte Carlo (1 thread: target >= 60 M sample-steps/s open loop, >= 45 M saturated;\n"
+      "2 threads >= 1.8 x 1 thread; against the scalar engine of the same run):")
+targets = {"open_loop": 60, "saturated": 45}
 for p in ("open_loop", "saturated"):
     one = median.get(f"BM_MonteCarlo/{p}/threads:1/real_time")
     two = median.get(f"BM_MonteCarlo/{p}/threads:2/real_time")
+    scalar = median.get(f"BM_MonteCarloScalar/{p}/threads:1/real_time")
     if one is None:
         continue
     r1 = one["sample_steps/s"] / 1e6
     c1 = one["sample_steps/cpu_s"] / 1e6
     line = f"  {p:10s} 1 thread: {r1:6.2f} M/s wall ({c1:6.2f} M/s per CPU second)"
-    if p == "open_loop":
-        line += f"  {'met' if r1 >= 20 else 'MISSED'}"
+    line += f"  {'met' if c1 >= targets[p] else 'MISSED'}"
+    if scalar is not None:
+        cs = scalar["sample_steps/cpu_s"] / 1e6
+        line += f"; scalar engine {cs:6.2f} M/s per CPU second, x{c1 / cs:.2f}"
     print(line)
     if two is not None:
         r2 = two["sample_steps/s"] / 1e6

@@ -37,6 +37,12 @@
 //   void sde_drift(const double* x, const double* u, double* dx) const;
 //                                        the drift Monte Carlo integrates, for the exported
 //                                        control (e.g. with an exact saturation); default f
+//   static constexpr bool sde_lanes = true;
+//                                        f and G (and sde_drift, then a template) instantiate
+//                                        with T = lanes::Pack (core/lanes.hpp: element-wise, with
+//                                        sqrt, log, sin, cos, min, max): Monte Carlo evaluates
+//                                        them for lanes::kWidth samples at once; default false
+//                                        (the double functions, one lane after the other)
 //   double control_norm(const double* m, const double* u) const;
 //                                        the control norm reported at the mean; default |u|_2
 //   double applied_control_norm(const double* x, const double* u) const;
@@ -73,6 +79,7 @@
 #include <utility>
 
 #include "ad/jet.hpp"
+#include "core/lanes.hpp"
 #include "model/problem_data.hpp"
 
 namespace statlin {
@@ -114,6 +121,13 @@ struct has_exported_form_setting : std::false_type {};
 template <class M>
 struct has_exported_form_setting<
     M, std::enable_if_t<std::is_convertible_v<decltype(M::exported_form_setting), const char*>>>
+    : std::true_type {};
+
+template <class M, class = void>
+struct has_sde_lanes : std::false_type {};
+template <class M>
+struct has_sde_lanes<M,
+                     std::enable_if_t<std::is_same_v<std::decay_t<decltype(M::sde_lanes)>, bool>>>
     : std::true_type {};
 
 template <class M, class = void>
@@ -328,7 +342,7 @@ constexpr bool check_model() {
                 "T* xref, const T* u, T* dx) const`");
   static_assert(!names_sde_drift<M> || calls_sde_drift<M>::value,
                 "statlin: a model's sde_drift is `void sde_drift(const double* x, const double* u, "
-                "double* dx) const`");
+                "double* dx) const` (a template of it with sde_lanes)");
   static_assert(!names_control_norm<M> || calls_control_norm<M>::value,
                 "statlin: a model's control_norm is `double control_norm(const double* m, const "
                 "double* u) const`");
@@ -382,6 +396,22 @@ void dispersion(const M& model, const T* x, const T* u, T* g) {
 }
 template <class M>
 void sde_drift(const M& model, const double* x, const double* u, double* dx) {
+  if constexpr (hook_detail::names_sde_drift<M>)
+    model.sde_drift(x, u, dx);
+  else
+    model.f(x, u, dx);
+}
+// Whether the model's Monte Carlo functions take lanes::Pack (the sde_lanes flag).
+template <class M>
+constexpr bool sde_lanes() {
+  if constexpr (hook_detail::has_sde_lanes<M>::value)
+    return M::sde_lanes;
+  else
+    return false;
+}
+// sde_drift for lanes::kWidth samples; only for models with sde_lanes().
+template <class M>
+void sde_drift(const M& model, const lanes::Pack* x, const lanes::Pack* u, lanes::Pack* dx) {
   if constexpr (hook_detail::names_sde_drift<M>)
     model.sde_drift(x, u, dx);
   else

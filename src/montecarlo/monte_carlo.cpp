@@ -13,6 +13,7 @@
 #include "core/errors.hpp"
 #include "core/parallel_for.hpp"
 #include "montecarlo/random.hpp"
+#include "ocp/sde_lanes.hpp"
 
 namespace statlin {
 
@@ -132,12 +133,29 @@ struct SampleScratch {
         norms(p.outputs) {}
 };
 
+// What a thread reuses for lanes::kWidth samples at once: their state, the
+// standard normals of x0, an interval's Brownian increments and the states at
+// every snapshot (nx packs per snapshot).
+struct LaneScratch {
+  std::vector<lanes::Pack> x, xi0, dW, snapshots;
+  std::vector<double> xl, delta, norms;
+  explicit LaneScratch(const SamplePlan& p)
+      : x(p.nx),
+        xi0(p.nx),
+        dW(static_cast<std::size_t>(p.stride) * p.nw),
+        snapshots(static_cast<std::size_t>(p.outputs) * p.nx),
+        xl(p.nx),
+        delta(p.nx),
+        norms(p.outputs) {}
+};
+
 // What a thread reuses from one block to the next: the scratch of
 // simulate_sample, the sample's state and the standard normals of its x0.
 struct ThreadScratch {
   SampleScratch sample;
   Eigen::VectorXd x, xi0;
-  explicit ThreadScratch(const SamplePlan& p) : sample(p), x(p.nx), xi0(p.nx) {}
+  LaneScratch lane;
+  explicit ThreadScratch(const SamplePlan& p) : sample(p), x(p.nx), xi0(p.nx), lane(p) {}
 };
 
 // Euler–Maruyama from x (the initial state, overwritten by the state at tf)
@@ -189,6 +207,56 @@ void simulate_sample(const Ocp& ocp, const SamplePlan p, SampleStream& rng, doub
       }
     }
     snapshot(k);
+  }
+}
+
+// Euler–Maruyama of samples ids[0..kWidth) from x0 = m0 + L xi0 (xi0 the
+// first nx normals of each stream; the sum in column order), the state of
+// each snapshot stored in s.snapshots. The same draws in the same order per
+// sample as simulate_sample (x0, then each interval's increments in one go).
+void simulate_lanes(const Ocp& ocp, const SamplePlan p, std::uint64_t seed,
+                    const std::uint64_t* ids, const Eigen::VectorXd& m0, const Eigen::MatrixXd& L,
+                    LaneScratch& s) {
+  const int nx = p.nx, nw = p.nw;
+  LaneStreams rng(seed, ids);
+  for (int j = 0; j < nx; ++j) s.xi0[j] = rng.normal();
+  for (int r = 0; r < nx; ++r) {
+    lanes::Pack v(m0(r));
+    for (int j = 0; j < nx; ++j) v += L(r, j) * s.xi0[j];
+    s.x[r] = v;
+  }
+  std::copy(s.x.begin(), s.x.end(), s.snapshots.begin());
+  const double* u = p.u_steps;
+  const int draws = p.stride * nw;
+  for (int k = 1; k < p.outputs; ++k, u += static_cast<std::size_t>(p.stride) * p.nu) {
+    for (int j = 0; j < draws; ++j) s.dW[j] = p.sqrt_dt * rng.normal();
+    euler_maruyama_lanes(ocp, s.x.data(), u, p.stride, nw, p.dt, s.dW.data());
+    std::copy(s.x.begin(), s.x.end(), s.snapshots.begin() + static_cast<std::size_t>(k) * nx);
+  }
+}
+
+// Lane l's Welford updates of `acc` (whose count already includes it) at every
+// snapshot, as simulate_sample's, its realised control norms into s.norms and,
+// unless `path` is null, its states into `path`; its state at tf into s.xl.
+void accumulate_lane(const Ocp& ocp, const SamplePlan p, int l, MomentAccumulator& acc,
+                     LaneScratch& s, double* path) {
+  const int nx = p.nx;
+  double* const x = s.xl.data();
+  double* const dl = s.delta.data();
+  const double inv_count = 1.0 / static_cast<double>(acc.count);
+  for (int k = 0; k < p.outputs; ++k) {
+    const lanes::Pack* xs = s.snapshots.data() + static_cast<std::size_t>(k) * nx;
+    for (int r = 0; r < nx; ++r) x[r] = xs[r][l];
+    double* const mean = acc.mean(k);
+    double* const C = acc.comoment(k);
+    for (int r = 0; r < nx; ++r) dl[r] = x[r] - mean[r];
+    for (int r = 0; r < nx; ++r) mean[r] += dl[r] * inv_count;
+    for (int c = 0; c < nx; ++c) {
+      const double after = x[c] - mean[c];
+      for (int r = 0; r < nx; ++r) C[r + c * nx] += after * dl[r];
+    }
+    s.norms[k] = ocp.applied_control_norm(x, p.u_snapshots + static_cast<std::size_t>(k) * p.nu);
+    if (path != nullptr) std::copy(x, x + nx, path + static_cast<std::size_t>(k) * nx);
   }
 }
 
@@ -402,6 +470,30 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
     block_results[blk] = std::make_unique<BlockResult>(nx, M);
     MomentAccumulator& acc = block_results[blk]->moments;
     const long first = blk * block_size, last = std::min(N, first + block_size);
+    if (options.lanes) {
+      BlockResult& out = *block_results[blk];
+      LaneScratch& ls = s.lane;
+      for (long i0 = first; i0 < last; i0 += lanes::kWidth) {
+        if (stop_requested(options.stop)) throw Interrupted("the Monte Carlo was interrupted");
+        std::uint64_t ids[lanes::kWidth];
+        for (int l = 0; l < lanes::kWidth; ++l)
+          ids[l] = static_cast<std::uint64_t>(std::min(i0 + l, last - 1));
+        simulate_lanes(ocp, plan, options.seed, ids, m0, L, ls);
+        for (int l = 0; l < lanes::kWidth && i0 + l < last; ++l) {
+          const long i = i0 + l;
+          ++acc.count;
+          accumulate_lane(ocp, plan, l, acc, ls, i < paths ? path_states[i].data() : nullptr);
+          out.norms.add(ls.norms.data());
+          if (i < paths)
+            path_control_norm.row(i) = Eigen::Map<const Eigen::RowVectorXd>(ls.norms.data(), M);
+          const Eigen::Map<const Eigen::VectorXd> xf(ls.xl.data(), nx);
+          if (!xf.allFinite())
+            throw SolverError("Monte Carlo: sample " + std::to_string(i) + " is not finite at tf");
+          finals.col(i) = xf;
+        }
+      }
+      return;
+    }
     for (long i = first; i < last; ++i) {
       if (stop_requested(options.stop)) throw Interrupted("the Monte Carlo was interrupted");
       SampleStream rng(options.seed, static_cast<std::uint64_t>(i));

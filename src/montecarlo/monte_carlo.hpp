@@ -12,7 +12,13 @@
 // Reproducibility: samples are split into fixed blocks (their size depends on
 // the sample count only); each block is simulated and accumulated in order
 // from per-sample random streams, and the blocks are merged in order. The
-// result is bitwise identical for any thread count. Sample paths are recorded
+// result is bitwise identical for any thread count.
+//
+// Lanes: a block simulates lanes::kWidth consecutive samples at once (one per
+// lane of a lanes::Pack, each with its own stream, LaneStreams), the last
+// group of a block padded by repeating its last sample, whose copies are
+// dropped. Every operation is element-wise, so a sample's numbers depend on
+// (seed, sample index) only, not on its lane or on the padding. Sample paths are recorded
 // by sample index inside the block that simulates the sample, so they are too,
 // and recording them changes no other number.
 //
@@ -40,8 +46,13 @@ struct MonteCarloOptions {
   int steps = 10000;  // Euler–Maruyama steps on [0, tf]
   int outputs = 201;  // moment snapshots, uniform in t (steps must be a multiple of outputs - 1)
   long paths = 0;     // record the full state of samples 0 .. paths-1 at every snapshot
-  StopFlag stop = nullptr;  // checked before every sample: once set, Interrupted
+  StopFlag stop = nullptr;  // checked before every sample (group of lanes): once set, Interrupted
   ProcessGroup group;       // the processes sharing the blocks (default: this one alone)
+  // false: the engine of statlin before vectorisation (one sample per call,
+  // SampleStream's std::log/sin/cos normals, x0 by Eigen), kept as the
+  // baseline of bench_monte_carlo; its numbers differ from the default's in
+  // rounding only (a different but equally valid stream of variates).
+  bool lanes = true;
 };
 
 struct MonteCarloResult {

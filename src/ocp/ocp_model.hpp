@@ -10,11 +10,19 @@
 #include "ad/jet.hpp"
 #include "moments/moment_system.hpp"
 #include "ocp/ocp.hpp"
+#include "ocp/sde_lanes.hpp"
 
 namespace statlin {
 
+// SdeLanes for the OcpModel of a model with sde_lanes, nothing otherwise.
+template <bool>
+struct SdeLanesBase {};
+template <>
+struct SdeLanesBase<true> : SdeLanes {};
+
 template <class System>
-class OcpModel final : public Ocp {
+class OcpModel final : public Ocp,
+                       public SdeLanesBase<hook::sde_lanes<typename System::ModelType>()> {
  public:
   static constexpr int NX = System::nx, NZ = System::nz, NU = System::nu, NC = System::nc;
 
@@ -174,6 +182,25 @@ class OcpModel final : public Ocp {
   }
   double applied_control_norm(const double* x, const double* u) const override {
     return hook::applied_control_norm(system_.model, x, u);
+  }
+  // SdeLanes (sde_lanes models only; for the others these are unused and
+  // override nothing, hence no `override`).
+  void sde_drift_lanes(const lanes::Pack* x, const lanes::Pack* u, lanes::Pack* dx) const {
+    hook::sde_drift(system_.model, x, u, dx);
+  }
+  void dispersion_lanes(const lanes::Pack* x, const lanes::Pack* u, lanes::Pack* G) const {
+    hook::dispersion(system_.model, x, u, G);
+  }
+  void euler_maruyama_lanes(lanes::Pack* x, const double* u, int steps, int nw, double dt,
+                            const lanes::Pack* dW) const {
+    // nw as a constant where it usually is (one Brownian column, or all of
+    // them), so that the unused columns of G are never formed.
+    if (nw == 1)
+      lanes_steps<1>(x, u, steps, nw, dt, dW);
+    else if (nw == System::nw_max)
+      lanes_steps<System::nw_max>(x, u, steps, nw, dt, dW);
+    else
+      lanes_steps<0>(x, u, steps, nw, dt, dW);
   }
   void export_control(const double* z, const double* u, double* out) const override {
     hook::export_control(system_.model, z, u, out);
@@ -417,6 +444,28 @@ class OcpModel final : public Ocp {
       for (int r = 0; r < N; ++r)
         for (int col = 0; col < N; ++col) H(r, col) += rho[k] * c[k].hessian(r, col);
     return H;
+  }
+
+  // The loop of euler_maruyama_lanes, inlined: NWC columns of G, or nw when NWC is 0.
+  template <int NWC>
+  void lanes_steps(lanes::Pack* xp, const double* u, int steps, int nw, double dt,
+                   const lanes::Pack* dW) const {
+    constexpr int NG = System::nw_max;
+    const int cols = NWC > 0 ? NWC : std::min(nw, NG);  // nw <= nw_max (validate_problem_data)
+    const auto& model = system_.model;
+    lanes::Pack x[NX], ul[NU], b[NX], G[NX * NG];
+    for (int i = 0; i < NX; ++i) x[i] = xp[i];
+    for (int step = 0; step < steps; ++step, u += NU, dW += cols) {
+      for (int i = 0; i < NU; ++i) ul[i] = lanes::Pack(u[i]);
+      hook::sde_drift(model, x, ul, b);
+      hook::dispersion(model, x, ul, G);
+      for (int r = 0; r < NX; ++r) {
+        lanes::Pack noise(0.0);
+        for (int w = 0; w < cols; ++w) noise += G[r * NG + w] * dW[w];
+        x[r] += b[r] * dt + noise;
+      }
+    }
+    for (int i = 0; i < NX; ++i) xp[i] = x[i];
   }
 
   System system_;
