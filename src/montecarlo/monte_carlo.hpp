@@ -12,15 +12,15 @@
 // Reproducibility: samples are split into fixed blocks (their size depends on
 // the sample count only); each block is simulated and accumulated in order
 // from per-sample random streams, and the blocks are merged in order. The
-// result is bitwise identical for any thread count.
+// result is bitwise identical for any thread count. Sample paths are recorded
+// by sample index inside the block that simulates the sample, so they are too,
+// and recording them changes no other number.
 //
 // Lanes: a block simulates lanes::kWidth consecutive samples at once (one per
 // lane of a lanes::Pack, each with its own stream, LaneStreams), the last
 // group of a block padded by repeating its last sample, whose copies are
 // dropped. Every operation is element-wise, so a sample's numbers depend on
-// (seed, sample index) only, not on its lane or on the padding. Sample paths are recorded
-// by sample index inside the block that simulates the sample, so they are too,
-// and recording them changes no other number.
+// (seed, sample index) only, not on its lane or on the padding.
 //
 // Processes: with options.group of K processes, block b is simulated by rank
 // b mod K (on options.threads threads there), and every process receives every
