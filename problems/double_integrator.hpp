@@ -8,11 +8,13 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include "ad/hessian_jet.hpp"
 #include "ad/jet.hpp"
 #include "config/config.hpp"
 #include "core/errors.hpp"
+#include "core/lanes.hpp"
 #include "model/config_matrices.hpp"
 #include "model/problem_data.hpp"
 #include "problems/registry.hpp"
@@ -54,9 +56,21 @@ struct DoubleIntegrator {
   void f(const T* x, const T* u, T* dx) const {
     dx[0] = x[1];
     dx[1] = u[0];
-    // Fault injection for the tests of non-finite values (tests/cli/check_faults.py).
-    if (fault_nan_beyond_ > 0 && ad::value_of(x[0]) > fault_nan_beyond_)
-      dx[1] = T(std::numeric_limits<double>::quiet_NaN());
+    if (fault_nan_beyond_ > 0) dx[1] = nan_beyond(x[0], dx[1]);
+  }
+  // Fault injection for the tests of non-finite values (tests/cli/check_faults.py):
+  // v' is NaN where x > fault_nan_beyond, lane by lane for the Monte Carlo's packs.
+  template <class T>
+  T nan_beyond(const T& x, const T& v) const {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    if constexpr (std::is_same_v<T, lanes::Pack>) {
+      T out = v;
+      for (int l = 0; l < lanes::kWidth; ++l)
+        if (x[l] > fault_nan_beyond_) out.set(l, nan);
+      return out;
+    } else {
+      return ad::value_of(x) > fault_nan_beyond_ ? T(nan) : v;
+    }
   }
   template <class T>
   void G(const T*, const T*, T* g) const {
