@@ -247,6 +247,26 @@ void simulate_lanes(const Ocp& ocp, const SamplePlan p, std::uint64_t seed,
   }
 }
 
+// Lane l of the last simulate_lanes must have stayed finite: otherwise a
+// SolverError naming its first non-finite state and the snapshot where it is
+// first seen (the packs keep no per-step check, which would cost a compare
+// per state and step; the interval between two snapshots is given instead).
+void check_lane_finite(const Ocp& ocp, const SamplePlan p, int l, const LaneScratch& s,
+                       long sample) {
+  for (int k = 0; k < p.outputs; ++k) {
+    const lanes::Pack* xs = s.snapshots.data() + static_cast<std::size_t>(k) * p.nx;
+    for (int r = 0; r < p.nx; ++r) {
+      if (std::isfinite(xs[r][l])) continue;
+      const double t = static_cast<double>(k) * p.stride * p.dt;
+      std::ostringstream msg;
+      msg << "Monte Carlo: sample " << sample << ": the state " << ocp.data().state_names[r]
+          << " is not finite at t = " << t << " s";
+      if (k > 0) msg << " (it was at t = " << t - p.stride * p.dt << " s)";
+      throw SolverError(msg.str());
+    }
+  }
+}
+
 // Lane l's Welford updates of `acc` (whose count already includes it) at every
 // snapshot, as simulate_sample's, its realised control norms into s.norms and,
 // unless `path` is null, its states into `path`; its state at tf into s.xl.
@@ -493,6 +513,7 @@ MonteCarloResult run_monte_carlo(const Ocp& ocp, double tf, const ControlLaw& la
         simulate_lanes(ocp, plan, options.seed, ids, m0, L, ls);
         for (int l = 0; l < lanes::kWidth && i0 + l < last; ++l) {
           const long i = i0 + l;
+          check_lane_finite(ocp, plan, l, ls, i);
           ++acc.count;
           accumulate_lane(ocp, plan, l, acc, ls, i < paths ? path_states[i].data() : nullptr);
           out.norms.add(ls.norms.data());
