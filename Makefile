@@ -22,13 +22,15 @@ test: build
 
 # The unit and command-line tests built with AddressSanitizer and
 # UndefinedBehaviorSanitizer, in a folder of their own (build-sanitize/): any
-# report fails its test.
+# report fails its test (but the system libraries' own leaks listed in
+# tests/sanitizer/lsan.supp).
 SANITIZE_BUILD ?= build-sanitize
 sanitize: deps
 	cmake -S . -B $(SANITIZE_BUILD) -DCMAKE_BUILD_TYPE=Release -DSTATLIN_SANITIZE=address,undefined \
 	  -DSTATLIN_BUILD_PYTHON=OFF -DSTATLIN_BUILD_BENCHMARKS=OFF -DSTATLIN_MPI=OFF
 	cmake --build $(SANITIZE_BUILD) -j $(JOBS) --target statlin statlin_unit_tests statlin_cli_tests
-	cd $(SANITIZE_BUILD) && ctest --output-on-failure -j $(JOBS) -L 'unit|cli'
+	cd $(SANITIZE_BUILD) && LSAN_OPTIONS=suppressions=$(CURDIR)/tests/sanitizer/lsan.supp:print_suppressions=0 \
+	  ctest --output-on-failure -j $(JOBS) -L 'unit|cli'
 
 demo: build
 	./scripts/demo.sh $(STATLIN)
