@@ -10,12 +10,22 @@
 
 namespace statlin {
 
+// The xoshiro256++ state of sample `sample` of a run with seed `seed`: SplitMix64
+// from seed ^ (golden ratio * (sample + 1)). SampleStream and LaneStreams both
+// start from it, so a lane's stream is the sample's.
+inline void sample_stream_state(std::uint64_t seed, std::uint64_t sample, std::uint64_t state[4]) {
+  std::uint64_t x = seed ^ (0x9E3779B97F4A7C15ull * (sample + 1));
+  for (int i = 0; i < 4; ++i) {
+    std::uint64_t z = (x += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    state[i] = z ^ (z >> 31);
+  }
+}
+
 class SampleStream {
  public:
-  SampleStream(std::uint64_t seed, std::uint64_t sample) {
-    std::uint64_t x = seed ^ (0x9E3779B97F4A7C15ull * (sample + 1));
-    for (auto& w : s_) w = splitmix64(x);
-  }
+  SampleStream(std::uint64_t seed, std::uint64_t sample) { sample_stream_state(seed, sample, s_); }
 
   std::uint64_t next() {
     const std::uint64_t result = rotl(s_[0] + s_[3], 23) + s_[0];
@@ -47,12 +57,6 @@ class SampleStream {
 
  private:
   static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-  static std::uint64_t splitmix64(std::uint64_t& x) {
-    std::uint64_t z = (x += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
   std::uint64_t s_[4];
   double spare_ = 0.0;
   bool has_spare_ = false;
@@ -68,8 +72,9 @@ class LaneStreams {
  public:
   LaneStreams(std::uint64_t seed, const std::uint64_t* samples) {
     for (int l = 0; l < lanes::kWidth; ++l) {
-      std::uint64_t x = seed ^ (0x9E3779B97F4A7C15ull * (samples[l] + 1));
-      for (auto& w : s_) w[l] = splitmix64(x);
+      std::uint64_t state[4];
+      sample_stream_state(seed, samples[l], state);
+      for (int i = 0; i < 4; ++i) s_[i][l] = state[i];
     }
   }
 
@@ -111,12 +116,6 @@ class LaneStreams {
 
  private:
   static lanes::VecU rotl(lanes::VecU x, int k) { return (x << k) | (x >> (64 - k)); }
-  static std::uint64_t splitmix64(std::uint64_t& x) {
-    std::uint64_t z = (x += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
   lanes::VecU s_[4];
   lanes::Pack spare_ = 0.0;
   bool has_spare_ = false;
