@@ -24,26 +24,11 @@ import shutil
 import subprocess
 import sys
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
+from mpi_run import mpi_env, run  # noqa: E402
+
 SAMPLES = ["--samples", "600", "--seed", "11", "--steps", "2000", "--outputs", "101"]
 VOLATILE = ('"wall_s":', '"threads":', '"ranks":')
-
-
-def mpi_env():
-    env = dict(os.environ)
-    # mpirun refuses root without these (CI runs as root); a container may
-    # forbid the cross-memory attach of the shared-memory transport.
-    env.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
-    env.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-    env.setdefault("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
-    return env
-
-
-def run(cmd, expect=0):
-    p = subprocess.run(cmd, capture_output=True, text=True, env=mpi_env())
-    if expect is not None and p.returncode != expect:
-        sys.exit(f"FAIL: {' '.join(cmd)} exited {p.returncode}, expected {expect}\n"
-                 f"{p.stdout}\n{p.stderr}")
-    return p
 
 
 def stripped(path):

@@ -32,6 +32,9 @@ import os
 import shutil
 import subprocess
 import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "support"))
+from mpi_run import mpi_env, run  # noqa: E402
 import time
 
 # mc.json's `solution` is the path of the file sampled, in its own sweep's folder.
@@ -41,23 +44,6 @@ PROBLEM = "double_integrator"
 GRID = ["--grid", "tf=1,2", "--grid", "time_weight=0,0.5"]
 POINTS = [("1", "0"), ("1", "0.5"), ("2", "0"), ("2", "0.5")]  # the last --grid fastest
 NODES = ["--nodes", "30"]
-
-
-def env():
-    e = dict(os.environ)
-    # As tests/mpi/check_mpi.py: mpirun as root (CI), no cross-memory attach.
-    e.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
-    e.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-    e.setdefault("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
-    return e
-
-
-def run(cmd, expect=0):
-    p = subprocess.run(cmd, capture_output=True, text=True, env=env())
-    if expect is not None and p.returncode != expect:
-        sys.exit(f"FAIL: {' '.join(cmd)} exited {p.returncode}, expected {expect}\n"
-                 f"{p.stdout}\n{p.stderr}")
-    return p
 
 
 def fresh(path):
@@ -205,7 +191,7 @@ SLOW_GRID = ["--grid", "tf=1,1.5,2", "--grid", "time_weight=0,0.5"]
 
 def kill_after(cmd, marker, count):
     """Starts `cmd`, kills it (SIGKILL) once `count` of the `marker` files exist."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env(),
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=mpi_env(),
                             text=True)
     deadline = time.time() + 120
     while sum(os.path.exists(m) for m in marker) < count:
