@@ -78,9 +78,9 @@ def bench_sweep(args, statlin, work, env):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("build")
-    ap.add_argument("--samples", type=int, default=4000)
+    ap.add_argument("--samples", type=int, default=40000)
     ap.add_argument("--steps", type=int, default=10000)
-    ap.add_argument("--repetitions", type=int, default=5)
+    ap.add_argument("--repetitions", type=int, default=3)
     ap.add_argument("--mpiexec", default=shutil.which("mpiexec") or "mpiexec")
     ap.add_argument("--no-sweep", action="store_true")
     ap.add_argument("--no-mc", action="store_true")
@@ -113,7 +113,10 @@ def bench_mc(args, statlin, work, env):
         for ranks, threads in layouts:
             out = os.path.join(work, f"out-{ranks}x{threads}")
             shutil.rmtree(out, ignore_errors=True)
-            cmd = [args.mpiexec, "--oversubscribe", "-n", str(ranks), statlin, "mc", solution,
+            # --bind-to none: for one process Open MPI binds it to one core by
+            # default, and its threads would share that core.
+            cmd = [args.mpiexec, "--oversubscribe", "--bind-to", "none", "-n", str(ranks), statlin,
+                   "mc", solution,
                    "--samples", str(args.samples), "--steps", str(args.steps), "--threads",
                    str(threads), "--seed", "1", "--out", out]
             subprocess.run(cmd, check=True, capture_output=True, env=env)
