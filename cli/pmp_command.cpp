@@ -43,7 +43,8 @@ nlohmann::json number(double x) {
 // direct method's weak minimum is stationary node by node, but a needle
 // variation towards another maximum of H lowers its cost). The states are not
 // re-integrated, so the file is not a solution: `converged` is false and the
-// indirect block, whose unknowns no longer belong to it, is dropped.
+// indirect block, whose unknowns no longer belong to it, and the law block,
+// whose controls and verdict are the source's, are dropped.
 struct Improvement {
   nlohmann::json file;
   int replaced = 0;
@@ -69,6 +70,7 @@ Improvement improved_solution(const std::string& path, const Ocp& ocp, const Ext
     imp.file["u"][static_cast<std::size_t>(k)] = to_json_array(exported.col(k));
   imp.file["converged"] = false;
   imp.file.erase("indirect");
+  imp.file.erase("law");
   imp.file["improvement"] = {
       {"source", path},
       {"min_gain", min_gain},

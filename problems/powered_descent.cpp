@@ -41,6 +41,11 @@ Parameters read_parameters(const Config& config, ProblemData& data) {
   data.Q = diagonal_weight_from_config(config, "Q", nx, q_scale);
   data.Qf = diagonal_weight_from_config(config, "Qf", nx, q_scale);
   data.target = {{0, 0.0}, {1, 0.0}, {2, 0.0}, {3, 0.0}};
+  // A plan flies when its law, integrated on the SL, lands within 0.1 m and
+  // 0.01 m/s of the target and 1 kg of the reported final mass
+  // (solution.json `law.flies`; docs/file-formats.md).
+  data.flight_tolerance.resize(nx);
+  data.flight_tolerance << 0.1, 0.1, 0.01, 0.01, 1.0;
   data.tf.free = true;
   data.tf.min = positive_from_config(config, "tf_min", true);
   data.tf.max = positive_from_config(config, "tf_max");

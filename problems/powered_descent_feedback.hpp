@@ -79,6 +79,20 @@ struct PoweredDescentFeedback {
     data_.control_names = {"rho",   "theta", "Kn_y", "Kn_z",  "Kn_vy",
                            "Kn_vz", "Kd_y",  "Kd_z", "Kd_vy", "Kd_vz"};
     data_.control_prefix = "nu_";
+    if (deviation_) {
+      // What the solver holds between samples: the commands at the mean and the
+      // gains. Held, rho and theta are not (theta = a - Kd.mbar moves by
+      // hundreds of radians with the mean), so files say it in this form too.
+      const std::string norm = saturation == Saturation::smooth ? "sat_eps(s + Kn.(xbar - mbar))"
+                                                                : "(s + Kn.(xbar - mbar))";
+      data_.solver_control_form = ControlForm{
+          "deviation",
+          {"s", "a", "Kn_y", "Kn_z", "Kn_vy", "Kn_vz", "Kd_y", "Kd_z", "Kd_vy", "Kd_vz"},
+          "u(t, x) = " + norm +
+              " (cos, sin)(a + Kd.(xbar - mbar)), xbar = (y, z, vy, vz), mbar = mbar(t) the "
+              "mean of the same flight (the SL's own state); rho = s - Kn.mbar, theta = a - "
+              "Kd.mbar"};
+    }
     const double inf = std::numeric_limits<double>::infinity();
     data_.u_lower = Eigen::VectorXd::Constant(nu, -inf);
     data_.u_upper = Eigen::VectorXd::Constant(nu, inf);

@@ -99,3 +99,16 @@ foreach(case ${sweep_cases})
     set_tests_properties(Sweep.${case} PROPERTIES TIMEOUT 300 LABELS cli)
   endif()
 endforeach()
+
+# Plans that fly: the files of Problems 7 and 8 with their defaults flown by an
+# SL integration written apart from statlin (scipy), against the target and
+# what solution.json reports; Problem 5's gap reported; `mc`, `solve --init`
+# and `continue --init` read files with and without the `law` block alike
+# (tests/flight/fly_from_files.py; labels cli and flight).
+set(STATLIN_FLIGHT_WORK ${CMAKE_BINARY_DIR}/tests/flight-work)
+foreach(case p8 p7 p5 old-files)
+  add_test(NAME Flight.${case}
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/flight/fly_from_files.py
+    --bin $<TARGET_FILE:statlin> --work ${STATLIN_FLIGHT_WORK} ${case})
+  set_tests_properties(Flight.${case} PROPERTIES TIMEOUT 300 LABELS "cli;flight")
+endforeach()

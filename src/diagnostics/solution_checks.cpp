@@ -1,12 +1,86 @@
 #include "diagnostics/solution_checks.hpp"
 
 #include <cmath>
+#include <iomanip>
 #include <limits>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include "core/errors.hpp"
 
 namespace statlin {
+
+namespace {
+
+constexpr double kFlightStdTolerance = 5e-3;  // relative, on the final standard deviations
+
+std::string number(double x) {
+  std::ostringstream s;
+  s << std::setprecision(3) << x;
+  return s.str();
+}
+
+void judge_flight(const Ocp& ocp, const DirectSolution& solution, SolutionChecks& c) {
+  if (!c.reintegration_error.empty()) {
+    c.flies = false;
+    c.flight = "the law could not be re-integrated: " + c.reintegration_error;
+    return;
+  }
+  const ProblemData& d = ocp.data();
+  const int N = static_cast<int>(solution.s.size()), nx = ocp.nx();
+  Eigen::VectorXd tol = d.flight_tolerance;
+  if (tol.size() != nx) {
+    tol.resize(nx);
+    for (int i = 0; i < nx; ++i)
+      tol(i) = 1e-4 * std::max(1.0, solution.z.row(i).cwiseAbs().maxCoeff());
+  }
+  const double* z_solver = solution.z.col(N - 1).data();
+  const double* z_flown = c.reintegrated.z.col(N - 1).data();
+  const Eigen::VectorXd sd_solver = ocp.covariance(z_solver).diagonal().cwiseMax(0.0).cwiseSqrt();
+  const Eigen::VectorXd sd_flown = ocp.covariance(z_flown).diagonal().cwiseMax(0.0).cwiseSqrt();
+  // Target components against the target (which the solver's final mean
+  // meets to its constraint tolerance), the others against the solver's.
+  std::vector<std::string> misses;
+  const auto& names = d.state_names;
+  std::vector<bool> targeted(static_cast<std::size_t>(nx), false);
+  for (const TargetComponent& t : d.target) {
+    targeted[static_cast<std::size_t>(t.index)] = true;
+    const double miss = z_flown[t.index] - t.value;
+    if (!(std::abs(miss) <= tol(t.index)))
+      misses.push_back("target " + names[t.index] + " missed by " + number(miss));
+  }
+  for (int i = 0; i < nx; ++i) {
+    const double gap = z_flown[i] - z_solver[i];
+    if (!targeted[static_cast<std::size_t>(i)] && !(std::abs(gap) <= tol(i)))
+      misses.push_back("final mean " + names[i] + " " + number(gap) + " from the solver's");
+  }
+  for (int i = 0; i < nx; ++i)
+    if (sd_solver(i) > 0) {
+      const double rel = sd_flown(i) / sd_solver(i) - 1;
+      if (!(std::abs(rel) <= kFlightStdTolerance))
+        misses.push_back("final std " + names[i] + " " + number(100 * rel) + "% from the solver's");
+    }
+  std::ostringstream tols;
+  for (int i = 0; i < nx; ++i) tols << (i ? ", " : "") << names[i] << " " << number(tol(i));
+  c.flies = misses.empty();
+  if (c.flies) {
+    c.flight =
+        "the law re-integrated by CVODES meets the target and the solver's final mean "
+        "within (" +
+        tols.str() + ") and its final standard deviations within 0.5%";
+    return;
+  }
+  std::string list;
+  for (const auto& m : misses) list += (list.empty() ? "" : "; ") + m;
+  c.flight = "the law re-integrated by CVODES does not land where the solver says (" + list +
+             "; tolerances " + tols.str() +
+             ", std 0.5%): the solver's states are not those of its law between samples (a mesh "
+             "too coarse for the transcription, or a control that jumps or chatters between "
+             "samples, which interpolation does not reproduce)";
+}
+
+}  // namespace
 
 SolutionChecks check_solution(std::shared_ptr<const Ocp> ocp, const DirectSolution& solution) {
   SolutionChecks c;
@@ -30,6 +104,7 @@ SolutionChecks check_solution(std::shared_ptr<const Ocp> ocp, const DirectSoluti
     }
   if (c.reintegration_error.empty())
     c.final_mean_gap = solution.z.col(N - 1).head(nx) - c.reintegrated.z.col(N - 1).head(nx);
+  judge_flight(*ocp, solution, c);
   c.error_indicator = error_indicator(*ocp, solution);
   return c;
 }

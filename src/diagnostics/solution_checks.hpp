@@ -18,6 +18,12 @@ struct SolutionChecks {
   double error_indicator = 0.0;     // int phi |P|_2 dt, see error_indicator()
   Trajectory reintegrated;          // at the nodes
   std::string reintegration_error;  // non-empty when CVODES could not re-integrate
+  // Whether the plan flies: the law re-integrated (as held between samples)
+  // meets the target within data().flight_tolerance on the target components,
+  // the solver's final mean within it on the others, and the solver's final
+  // standard deviations within 0.5%; the figures, or what fails and why, in words.
+  bool flies = false;
+  std::string flight;
 };
 SolutionChecks check_solution(std::shared_ptr<const Ocp> ocp, const DirectSolution& solution);
 

@@ -30,6 +30,45 @@ nlohmann::json summary_json(const NlpSummary& summary) {
           {"dual_infeasibility", summary.dual_infeasibility}};
 }
 
+namespace {
+
+const char* interpolation_name(Interpolation interpolation) {
+  return interpolation == Interpolation::piecewise_constant ? "piecewise-constant"
+                                                            : "piecewise-linear";
+}
+
+// The law as the solver held it between samples (docs/file-formats.md, "Flying
+// a plan from the files"): in the solver's form where it differs from the
+// exported one, since interpolating the exported values is another law.
+nlohmann::json law_json(const Ocp& ocp, const DirectSolution& sol, const SolutionChecks& checks,
+                        const std::vector<double>& t) {
+  using nlohmann::json;
+  const ProblemData& d = ocp.data();
+  const auto& form = d.solver_control_form;
+  json law;
+  law["form"] = form ? form->name : std::string("exported");
+  if (form) {
+    std::vector<std::string> names;
+    for (const auto& n : form->control_names) names.push_back(d.control_prefix + n);
+    law["controls"] = names;
+    law["formula"] = form->formula;
+  } else {
+    law["controls"] = ocp.control_column_names();
+    law["formula"] = "the exported control u (the columns of `controls`) at t";
+  }
+  law["interpolation"] = interpolation_name(sol.control_interpolation);
+  law["t"] = t;
+  const Eigen::MatrixXd values = form ? sol.u : ocp.export_controls(sol.z, sol.u);
+  json u = json::array();
+  for (Eigen::Index k = 0; k < values.cols(); ++k) u.push_back(to_json_array(values.col(k)));
+  law["u"] = u;
+  law["flies"] = checks.flies;
+  law["flight"] = checks.flight;
+  return law;
+}
+
+}  // namespace
+
 nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& sol,
                              const SolutionChecks& checks, const std::string& problem,
                              const nlohmann::json& config, const std::string& config_toml) {
@@ -51,9 +90,7 @@ nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& sol,
   j["residual"] = sol.summary.constraint_violation;
   j["wall_s"] = sol.summary.wall_s;
   j["error_indicator"] = checks.error_indicator;
-  j["control_interpolation"] = sol.control_interpolation == Interpolation::piecewise_constant
-                                   ? "piecewise-constant"
-                                   : "piecewise-linear";
+  j["control_interpolation"] = interpolation_name(sol.control_interpolation);
   j["summary"] = summary_json(sol.summary);
   j["reintegration"] = {
       {"max_state_gap",
@@ -73,6 +110,7 @@ nlohmann::json solution_json(const Ocp& ocp, const DirectSolution& sol,
     lam.push_back(to_json_array(sol.costate.col(k)));
   }
   j["u"] = u;
+  j["law"] = law_json(ocp, sol, checks, t);
   j["z"] = z;
   j["costate"] = lam;
   j["costate0"] = to_json_array(sol.costate0);

@@ -51,6 +51,14 @@ struct ControlMaximisation {
   std::vector<Eigen::VectorXd> restart_points;
 };
 
+// A parametrisation of the control: its name, its parameters' names (without
+// the prefix) and the law u(t, x) it stands for, in words.
+struct ControlForm {
+  std::string name;
+  std::vector<std::string> control_names;
+  std::string formula;
+};
+
 struct ProblemData {
   std::string name;
   std::vector<std::string> state_names;
@@ -79,6 +87,16 @@ struct ProblemData {
   // (the others must be zero); unset: nw_max for a stochastic model, 0 for a
   // deterministic one (Ocp::nw). The SL uses every column of G regardless.
   std::optional<int> nw;
+  // The solver's parametrisation of the control where it is not the exported
+  // one (the deviation form of Problems 7 and 8): solution.json's `law` block
+  // carries the control in it, as the solver held it between samples, because
+  // the exported values interpolated between samples are another law
+  // (docs/file-formats.md). Unset: the solver's control is the exported one.
+  std::optional<ControlForm> solver_control_form;
+  // Per state, how far the final mean of the law re-integrated by CVODES may
+  // lie from the solver's (and, on target components, from the target) for
+  // the plan to fly (solution.json `law.flies`). Empty: 1e-4 max(1, max_t |m_i|).
+  Eigen::VectorXd flight_tolerance;
 };
 
 }  // namespace statlin

@@ -33,6 +33,10 @@ void validate_problem_data(const Ocp& ocp) {
   if (static_cast<int>(d.control_names.size()) != nu)
     fail("control_names has " + std::to_string(d.control_names.size()) +
          " names, expected nu = " + std::to_string(nu));
+  if (d.solver_control_form && static_cast<int>(d.solver_control_form->control_names.size()) != nu)
+    fail("solver_control_form has " + std::to_string(d.solver_control_form->control_names.size()) +
+         " names, expected nu = " + std::to_string(nu));
+  if (d.flight_tolerance.size() != 0) vector_size(d.flight_tolerance, nx, "flight_tolerance");
   if (!d.path_constraint_names.empty() &&
       static_cast<int>(d.path_constraint_names.size()) != ocp.nc())
     fail("path_constraint_names has " + std::to_string(d.path_constraint_names.size()) +

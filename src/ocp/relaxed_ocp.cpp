@@ -30,6 +30,14 @@ RelaxedOcp::RelaxedOcp(std::shared_ptr<const Ocp> original)
   data_.control_names =
       concatenated(suffixed(d.control_names, "_a"), suffixed(d.control_names, "_b"));
   data_.control_names.push_back("alpha");
+  if (d.solver_control_form) {
+    ControlForm& form = *data_.solver_control_form;
+    form.control_names = concatenated(suffixed(d.solver_control_form->control_names, "_a"),
+                                      suffixed(d.solver_control_form->control_names, "_b"));
+    form.control_names.push_back("alpha");
+    form.formula = "u_a and u_b each by " + d.solver_control_form->formula +
+                   "; the dynamics alpha F(z, u_a) + (1 - alpha) F(z, u_b)";
+  }
   data_.path_constraint_names = concatenated(suffixed(d.path_constraint_names, "_a"),
                                              suffixed(d.path_constraint_names, "_b"));
   data_.u_lower.resize(nu());
