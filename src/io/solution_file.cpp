@@ -54,7 +54,7 @@ nlohmann::json law_json(const Ocp& ocp, const DirectSolution& sol, const Solutio
     law["formula"] = form->formula;
   } else {
     law["controls"] = ocp.control_column_names();
-    law["formula"] = "the exported control u (the columns of `controls`) at t";
+    law["formula"] = "u(t) = the exported control u (the columns of `controls`), interpolated in t";
   }
   law["interpolation"] = interpolation_name(sol.control_interpolation);
   law["t"] = t;

@@ -94,8 +94,9 @@ struct ProblemData {
   // (docs/file-formats.md). Unset: the solver's control is the exported one.
   std::optional<ControlForm> solver_control_form;
   // Per state, how far the final mean of the law re-integrated by CVODES may
-  // lie from the solver's (and, on target components, from the target) for
-  // the plan to fly (solution.json `law.flies`). Empty: 1e-4 max(1, max_t |m_i|).
+  // lie from the target (target components) or from the solver's (the
+  // others) for the plan to fly (solution.json `law.flies`). Empty:
+  // 1e-4 max(1, max_t |m_i|).
   Eigen::VectorXd flight_tolerance;
 };
 
