@@ -140,6 +140,7 @@ add_library(statlin_direct
   direct/collocation.cpp
   direct/multiple_shooting.cpp
   direct/relaxation.cpp
+  direct/mesh_refinement.cpp
 )
 target_include_directories(statlin_direct PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>)
 target_link_libraries(statlin_direct PUBLIC statlin_core PkgConfig::STATLIN_IPOPT

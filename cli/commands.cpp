@@ -157,6 +157,11 @@ Action add_solve_command(CLI::App& app) {
   cmd->add_option(
       "--scheme", a->solve.scheme,
       std::string(kSchemeNames) + " (default: the config's `scheme`, else trapezoidal)");
+  cmd->add_option_function<double>(
+      "--mesh-tol", [a](const double& tol) { a->solve.mesh_tol = tol; },
+      "direct: refine the mesh from --nodes uniform nodes until every interval's "
+      "local error (CVODES against the next node, relative) is below this");
+  cmd->add_option("--max-nodes", a->solve.max_nodes, "--mesh-tol: the largest mesh (default 2000)");
   cmd->add_option("--arcs", a->solve.arcs, "indirect: shooting arcs K (1: single shooting)");
   cmd->add_option("--init", a->solve.init, "start from a solution.json");
   cmd->add_option("--max-iter", a->solve.max_iter, "NLP iteration limit");

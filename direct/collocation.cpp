@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <map>
 #include <random>
@@ -44,9 +45,17 @@ class CollocationNlp final : public NlpProblem {
     nu_ = o.nu();
     nc_ = o.nc();
     nw_ = nz_ + nu_;
-    const int N = options.nodes;
+    const int N = options.mesh.empty() ? options.nodes : static_cast<int>(options.mesh.size());
     if (N < 3) throw InputError("--nodes must be at least 3");
-    const double ds = 1.0 / (N - 1);
+    node_s_ = options.mesh.empty() ? uniform_grid(N) : options.mesh;
+    if (node_s_.front() != 0.0 || node_s_.back() != 1.0 ||
+        std::adjacent_find(node_s_.begin(), node_s_.end(), std::greater_equal<>()) != node_s_.end())
+      throw std::invalid_argument("collocation: the mesh must increase from 0 to 1");
+    // Interval lengths in s: on the uniform grid exactly 1 / (N - 1) (not a
+    // difference of two nodes), so that a uniform mesh keeps its bits.
+    std::vector<double> h(static_cast<std::size_t>(N - 1), 1.0 / (N - 1));
+    if (!options.mesh.empty())
+      for (int k = 0; k + 1 < N; ++k) h[k] = node_s_[k + 1] - node_s_[k];
     hs_ = options.scheme == Scheme::hermite_simpson;
     hold_ = options.scheme == Scheme::trapezoidal_hold;
     points_ = hs_ ? 2 * N - 1 : N;
@@ -58,6 +67,7 @@ class CollocationNlp final : public NlpProblem {
       for (int k = 0; k + 1 < N; ++k) evaluations_.push_back({k + 1, k});
     weight_.assign(evaluations_.size(), 0.0);
     for (int k = 0; k + 1 < N; ++k) {
+      const double ds = h[k];
       if (hold_) {
         const int right = points_ + k;  // (z_{k+1}, u_k)
         defects_.push_back({{{k + 1, 1.0}, {k, -1.0}}, {{k, ds / 2}, {right, ds / 2}}});
@@ -101,12 +111,14 @@ class CollocationNlp final : public NlpProblem {
          static_cast<int>(constrained_points_.size()) * (nc_ + nminor_) + ntie_;
     // Start: the guess interpolated onto the collocation points.
     x0_.resize(n_);
+    for (int p = 0; p < points_; ++p) point_s_.push_back(point_time(p));
     for (int p = 0; p < points_; ++p) {
-      const double s = static_cast<double>(p) / (points_ - 1);
+      const double s = point_s_[p];
       x0_.segment(p * nw_, nz_) = guess_state(guess, s);
       // Held: u_k acts on [s_k, s_{k+1}], so take the guess in the middle of
       // it (the last node is tied to the last interval's control).
-      const double su = !hold_ ? s : p + 1 < N ? s + ds / 2 : s - ds / 2;
+      const int k = std::min(p, N - 2);
+      const double su = !hold_ ? s : p + 1 < N ? s + h[k] / 2 : s - h[k] / 2;
       x0_.segment(p * nw_ + nz_, nu_) = guess_control(guess, su);
     }
     if (free_tf_) x0_(n_ - 1) = std::clamp(guess.tf, o.data().tf.min, o.data().tf.max);
@@ -130,7 +142,7 @@ class CollocationNlp final : public NlpProblem {
       const double* z = x + static_cast<std::ptrdiff_t>(e.z_point) * nw_;
       const double* u = x + static_cast<std::ptrdiff_t>(e.u_point) * nw_ + nz_;
       std::ostringstream at;
-      at << " at t = " << tf_x * e.z_point / (points_ - 1) << " s";
+      at << " at t = " << tf_x * point_s_[e.z_point] << " s";
       for (int i = 0; i < nz_; ++i)
         if (!std::isfinite(z[i])) return "the state " + names[i] + " is not finite" + at.str();
       for (int i = 0; i < nu_; ++i)
@@ -143,6 +155,8 @@ class CollocationNlp final : public NlpProblem {
     return {};
   }
   int points() const { return points_; }
+  // The nodes in normalised time (N of them; the Hermite–Simpson midpoints are not nodes).
+  const std::vector<double>& node_times() const { return node_s_; }
   bool hermite_simpson() const { return hs_; }
   bool hold() const { return hold_; }
   const std::vector<Evaluation>& evaluations() const { return evaluations_; }
@@ -623,6 +637,14 @@ class CollocationNlp final : public NlpProblem {
   int nminor_ = 0;
   std::vector<std::array<int, 3>> minor_jac_index_;
   std::vector<std::array<int, 2>> minor_hess_index_;
+  // Collocation point p's normalised time: on the uniform grid p / (points - 1)
+  // exactly; on a mesh its node, or (Hermite–Simpson) its interval's midpoint.
+  double point_time(int p) const {
+    if (opt_.mesh.empty()) return static_cast<double>(p) / (points_ - 1);
+    if (!hs_) return node_s_[p];
+    return p % 2 == 0 ? node_s_[p / 2] : 0.5 * (node_s_[p / 2] + node_s_[p / 2 + 1]);
+  }
+  std::vector<double> node_s_, point_s_;
   Eigen::VectorXd x0_;
   std::vector<PointScratch> scratch_;
   std::vector<char> jac_pattern_, path_pattern_, hess_pattern_;
@@ -658,8 +680,8 @@ std::unique_ptr<NlpProblem> make_collocation_nlp(std::shared_ptr<const Ocp> ocp,
 
 DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOptions& options,
                                  const InitialGuess* guess) {
-  const int points =
-      options.scheme == Scheme::hermite_simpson ? 2 * options.nodes - 1 : options.nodes;
+  const int nodes = options.mesh.empty() ? options.nodes : static_cast<int>(options.mesh.size());
+  const int points = options.scheme == Scheme::hermite_simpson ? 2 * nodes - 1 : nodes;
   InitialGuess start = guess != nullptr ? *guess : default_initial_guess(ocp, points);
   const std::vector<int>& staged = ocp->data().warm_start_frozen_controls;
   int stage_iterations = 0;
@@ -692,7 +714,8 @@ DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOpt
     throw std::logic_error("collocation: " + std::to_string(nlp.sparsity_misses()) +
                            " derivative entries fell outside the probed sparsity pattern");
 
-  const int nz = ocp->nz(), nu = ocp->nu(), nc = ocp->nc(), N = options.nodes;
+  const int nz = ocp->nz(), nu = ocp->nu(), nc = ocp->nc();
+  const int N = static_cast<int>(nlp.node_times().size());
   const int stride = nlp.hermite_simpson() ? 2 : 1;
   DirectSolution sol;
   sol.method = "direct";
@@ -701,7 +724,7 @@ DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOpt
   sol.tf = nlp.tf(r.x.data());
   sol.summary = r.summary;
   sol.nlp = r.point();
-  sol.s = uniform_grid(N);
+  sol.s = nlp.node_times();
   sol.z.resize(nz, N);
   sol.u.resize(nu, N);
   Eigen::MatrixXd zp(nz, nlp.points()), upts(nu, nlp.points());
@@ -732,12 +755,29 @@ DirectSolution solve_collocation(std::shared_ptr<const Ocp> ocp, const DirectOpt
   for (int k = 0; k < K; ++k)
     nu_k.col(k) = r.lambda.segment(static_cast<Eigen::Index>(k) * blocks_per_interval * nz, nz);
   sol.costate.resize(nz, N);
-  for (int k = 1; k < K; ++k) sol.costate.col(k) = 0.5 * (nu_k.col(k - 1) + nu_k.col(k));
-  if (K >= 2) {
-    sol.costate.col(0) = 1.5 * nu_k.col(0) - 0.5 * nu_k.col(1);
-    sol.costate.col(K) = 1.5 * nu_k.col(K - 1) - 0.5 * nu_k.col(K - 2);
+  if (options.mesh.empty()) {
+    for (int k = 1; k < K; ++k) sol.costate.col(k) = 0.5 * (nu_k.col(k - 1) + nu_k.col(k));
+    if (K >= 2) {
+      sol.costate.col(0) = 1.5 * nu_k.col(0) - 0.5 * nu_k.col(1);
+      sol.costate.col(K) = 1.5 * nu_k.col(K - 1) - 0.5 * nu_k.col(K - 2);
+    } else {
+      sol.costate.col(0) = sol.costate.col(K) = nu_k.col(0);
+    }
   } else {
-    sol.costate.col(0) = sol.costate.col(K) = nu_k.col(0);
+    // The same, linear in s between (or beyond) the neighbouring midpoints.
+    const std::vector<double>& sn = sol.s;
+    auto mid = [&](int k) { return 0.5 * (sn[k] + sn[k + 1]); };
+    auto line = [&](int a, int b, double s) -> Eigen::VectorXd {
+      const double w = (s - mid(a)) / (mid(b) - mid(a));
+      return (1 - w) * nu_k.col(a) + w * nu_k.col(b);
+    };
+    for (int k = 1; k < K; ++k) sol.costate.col(k) = line(k - 1, k, sn[k]);
+    if (K >= 2) {
+      sol.costate.col(0) = line(0, 1, sn[0]);
+      sol.costate.col(K) = line(K - 2, K - 1, sn[K]);
+    } else {
+      sol.costate.col(0) = sol.costate.col(K) = nu_k.col(0);
+    }
   }
   // At tf the free components are known exactly: lambda_i(tf) = -dPhi/dz_i.
   {

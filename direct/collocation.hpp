@@ -36,6 +36,9 @@ inline constexpr const char* kSchemeNames = "trapezoidal | hermite-simpson | tra
 
 struct DirectOptions {
   int nodes = 150;
+  // The nodes in normalised time, 0 = s_0 < s_1 < ... < s_{N-1} = 1; empty:
+  // `nodes` uniform nodes. Set by mesh refinement (direct/mesh_refinement.hpp).
+  std::vector<double> mesh;
   Scheme scheme = Scheme::trapezoidal;
   IpoptOptions ipopt;
   // Controls held at their starting values (e.g. the feedback gains at 0, which

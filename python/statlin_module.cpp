@@ -236,6 +236,7 @@ struct Solved {
     d["costate"] = rows_of(sampled ? s.costate : Eigen::MatrixXd(ocp.nz(), 0));
     d["costate0"] = vector_of(s.costate0);
     d["config_toml"] = problem.config.to_toml();
+    d["mesh"] = solution.mesh ? python_of(mesh_json(*solution.mesh)) : py::none();
     return d;
   }
 };
@@ -472,7 +473,9 @@ PYBIND11_MODULE(_statlin, m) {
       .def_readwrite("fd_hessian", &SolveArguments::fd_hessian)
       .def_readwrite("chattering_pieces", &SolveArguments::chattering_pieces)
       .def_readwrite("lbfgs_history", &SolveArguments::lbfgs_history)
-      .def_readwrite("ipopt_options", &SolveArguments::ipopt_options);
+      .def_readwrite("ipopt_options", &SolveArguments::ipopt_options)
+      .def_readwrite("mesh_tol", &SolveArguments::mesh_tol)
+      .def_readwrite("max_nodes", &SolveArguments::max_nodes);
 
   py::class_<MonteCarloArguments>(m, "MonteCarloArguments")
       .def(py::init<>())

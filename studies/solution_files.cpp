@@ -134,6 +134,21 @@ nlohmann::json chattering_json(const Solution& solution) {
           {"target_miss", c.target_miss}};
 }
 
+nlohmann::json mesh_json(const MeshRefinementSummary& mesh) {
+  nlohmann::json passes = nlohmann::json::array();
+  for (const MeshPass& p : mesh.passes)
+    passes.push_back({{"nodes", p.nodes},
+                      {"max_interval_error", p.max_error},
+                      {"cost", p.cost},
+                      {"iterations", p.iterations},
+                      {"wall_s", p.wall_s},
+                      {"termination", p.termination}});
+  return {{"tolerance", mesh.tolerance},
+          {"converged", mesh.converged},
+          {"reason", mesh.reason},
+          {"passes", passes}};
+}
+
 nlohmann::json write_solution_files(const std::filesystem::path& dir,
                                     const ProblemInstance& problem, const Solution& solution) {
   ProblemInstance solved = problem;
@@ -144,6 +159,7 @@ nlohmann::json write_solution_files(const std::filesystem::path& dir,
           : nlohmann::json();
   nlohmann::json extra;
   if (const nlohmann::json c = chattering_json(solution); !c.is_null()) extra["chattering"] = c;
+  if (const auto& m = solution.mesh) extra["mesh"] = mesh_json(*m);
   return write_solution_files(dir, solved, solution.solution, indirect, extra);
 }
 

@@ -53,5 +53,7 @@ nlohmann::json write_solution_files(const std::filesystem::path& dir,
 
 // A relaxed solve's `chattering` block (null when there was no check).
 nlohmann::json chattering_json(const Solution& solution);
+// The refinement's passes, as solution.json's `mesh` (docs/file-formats.md).
+nlohmann::json mesh_json(const MeshRefinementSummary& mesh);
 
 }  // namespace statlin

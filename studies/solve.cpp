@@ -1,6 +1,8 @@
 #include "studies/solve.hpp"
 
 #include <array>
+#include <cmath>
+#include <string>
 #include <utility>
 
 #include "core/errors.hpp"
@@ -80,6 +82,18 @@ void validate(const SolveOptions& options) {
   // The relaxed law must be a held control to be realised by chattering.
   if (options.relaxed && options.direct.scheme != Scheme::trapezoidal_hold)
     throw InputError("--relaxed needs --scheme trapezoidal-hold (its default)");
+  if (const auto& r = options.refinement) {
+    if (!(r->tolerance > 0) || !std::isfinite(r->tolerance))
+      throw InputError("--mesh-tol must be a positive number");
+    if (options.method != Method::direct || options.relaxed)
+      throw InputError("--mesh-tol needs --method direct (without --relaxed)");
+    if (options.direct.scheme == Scheme::hermite_simpson)
+      throw InputError("--mesh-tol needs a trapezoidal --scheme (trapezoidal or trapezoidal-hold)");
+    if (r->max_nodes < options.direct.nodes)
+      throw InputError("--max-nodes (" + std::to_string(r->max_nodes) +
+                       ") is below the coarse mesh's " + std::to_string(options.direct.nodes) +
+                       " nodes");
+  }
 }
 
 Solution solve(std::shared_ptr<const Ocp> ocp, const SolveOptions& options,
@@ -100,6 +114,16 @@ Solution solve(std::shared_ptr<const Ocp> ocp, const SolveOptions& options,
         out.solution =
             solve_collocation(ocp, options.direct, relaxed_start ? &*relaxed_start : nullptr);
         if (out.solution.summary.converged) check_relaxed(*relaxed, options.chattering_pieces, out);
+      } else if (options.refinement) {
+        RefinedSolution refined =
+            solve_collocation_refined(ocp, options.direct, *options.refinement, guess);
+        out.solution = std::move(refined.solution);
+        out.mesh = std::move(refined.mesh);
+        if (!out.mesh->converged) {
+          // The best solution is written, and the run says why it is not the answer.
+          out.solution.summary.converged = false;
+          out.solution.summary.termination += "; mesh refinement: " + out.mesh->reason;
+        }
       } else {
         out.solution = solve_collocation(ocp, options.direct, guess);
       }

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "direct/collocation.hpp"
+#include "direct/mesh_refinement.hpp"
 #include "direct/multiple_shooting.hpp"
 #include "direct/relaxation.hpp"
 #include "ocp/ocp.hpp"
@@ -44,6 +45,9 @@ struct SolveOptions {
   // chattering control with this many blocks per interval.
   bool relaxed = false;
   int chattering_pieces = 8;
+  // Collocation with error-controlled mesh refinement from direct.nodes
+  // uniform nodes (direct/mesh_refinement.hpp); none: the fixed mesh.
+  std::optional<MeshRefinementOptions> refinement;
 };
 
 // Where a solve starts. Empty: the problem's own guess (the indirect method:
@@ -62,6 +66,7 @@ struct Solution {
   std::string initialisation;  // indirect: where the shooting started
   int arcs = 1;                // indirect: shooting arcs
   std::optional<ChatteringCheck> chattering;
+  std::optional<MeshRefinementSummary> mesh;  // the refinement's passes, when refined
   std::string chattering_error;  // the relaxed law's check failed (the solution stands)
   bool converged() const { return solution.summary.converged; }
 };

@@ -40,6 +40,12 @@ SolveOptions solve_options(const SolveArguments& a, const Config& config, StopFl
   o.indirect.newton.max_wall_s = a.max_wall;
   o.indirect.newton.stop = stop;
   o.relaxed = a.relaxed;
+  if (a.mesh_tol) {
+    MeshRefinementOptions r;
+    r.tolerance = *a.mesh_tol;
+    r.max_nodes = a.max_nodes;
+    o.refinement = r;
+  }
   o.chattering_pieces = a.chattering_pieces;
   // The relaxed solve holds the control on each interval unless --scheme says otherwise
   // (which validate refuses).

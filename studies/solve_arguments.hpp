@@ -4,6 +4,7 @@
 // its keyword arguments, and both go through the same checks, with the same
 // messages (each names the flag: "--max-iter, --max-wall and --tol must be
 // positive").
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,10 @@ struct SolveArguments {
   double max_wall = 600.0, tol = 1e-8;
   bool lbfgs = false, no_scaling = false, relaxed = false, fd_hessian = false;
   int chattering_pieces = 8, lbfgs_history = 6;
+  // --mesh-tol: refine from --nodes (or the config's) coarse uniform nodes
+  // until every interval's error is below it; none: a fixed mesh.
+  std::optional<double> mesh_tol;
+  int max_nodes = 2000;
   std::vector<std::string> ipopt_options;
 };
 

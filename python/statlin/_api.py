@@ -261,6 +261,7 @@ class Solution:
         self.costate = _floats(data["costate"])
         self.costate0 = _floats(data["costate0"])
         self.config = Config(_statlin.ConfigSpec(data["config_toml"], True, []))
+        self.mesh = data.get("mesh")  # the mesh refinement's passes (solve(mesh_tol=...)), or None
         self._handle = handle  # the C++ solution, written by the library's writer
         self._files = files  # or the text of the files it was read from
         self._file = path  # its solution.json on disk, when it came from or went there
@@ -379,6 +380,8 @@ _SOLVE_OPTIONS = {
     "relaxed": ("relaxed", _bool),
     "chattering_pieces": ("chattering_pieces", _int),
     "ipopt_options": ("ipopt_options", _strings),
+    "mesh_tol": ("mesh_tol", _float),
+    "max_nodes": ("max_nodes", _int),
 }
 
 
@@ -436,7 +439,7 @@ def solve(config, method="direct", nodes=None, init=None, threads=1, **options):
     a Solution or a solution directory / solution.json; threads: as --threads;
     options: scheme, max_iter, tol, max_wall, arcs, lbfgs, lbfgs_history,
     fd_hessian, no_scaling, print_level, relaxed, chattering_pieces,
-    ipopt_options (the `statlin solve` flags). ConvergenceError (with the
+    ipopt_options, mesh_tol, max_nodes (the `statlin solve` flags). ConvergenceError (with the
     last iterate in .solution) when it does not converge."""
     cfg = _as_config(config)
     args = _statlin.SolveArguments()

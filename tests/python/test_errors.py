@@ -42,6 +42,13 @@ def test_an_unknown_solve_option_is_a_value_error_naming_it():
         (dict(scheme="simpson"), ["--scheme", "simpson"]),
         (dict(lbfgs_history=0), ["--lbfgs-history", "0"]),
         (dict(ipopt_options=["no_such_option=1"]), ["--ipopt-option", "no_such_option=1"]),
+        (dict(mesh_tol=0.0), ["--mesh-tol", "0"]),
+        (dict(mesh_tol=-1e-6), ["--mesh-tol", "-1e-6"]),
+        (dict(mesh_tol=math.nan), ["--mesh-tol", "nan"]),
+        (dict(mesh_tol=1e-6, max_nodes=5), ["--mesh-tol", "1e-6", "--max-nodes", "5"]),
+        (dict(mesh_tol=1e-6, scheme="hermite-simpson"),
+         ["--mesh-tol", "1e-6", "--scheme", "hermite-simpson"]),
+        (dict(method="indirect", mesh_tol=1e-6), ["--method", "indirect", "--mesh-tol", "1e-6"]),
     ],
 )
 def test_a_bad_solve_value_has_the_cli_message(cli, kwargs, flags):
