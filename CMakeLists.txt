@@ -32,6 +32,20 @@ if(STATLIN_SANITIZE)
     -fno-omit-frame-pointer -g -O1)
   add_link_options(-fsanitize=${STATLIN_SANITIZE})
 endif()
+# libFuzzer harnesses of the readers of outside input (tests/fuzz/,
+# scripts/fuzz.sh): clang only. Everything is built with coverage
+# instrumentation, AddressSanitizer and UndefinedBehaviorSanitizer, so that a
+# finding anywhere under a reader (the problem built from a config, say) stops
+# the run; only the harnesses are built (STATLIN_FUZZ_TARGETS).
+option(STATLIN_FUZZ "Build the libFuzzer harnesses of tests/fuzz/ (clang)" OFF)
+if(STATLIN_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "STATLIN_FUZZ needs clang (CXX=clang++-14; scripts/fuzz.sh)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+    -fno-omit-frame-pointer -g -O1)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 # The static libraries are linked into the Python module (a shared object) too.
@@ -229,6 +243,15 @@ write_basic_package_version_file(${CMAKE_BINARY_DIR}/generated/statlinConfigVers
 install(FILES ${CMAKE_BINARY_DIR}/generated/statlinConfig.cmake
   ${CMAKE_BINARY_DIR}/generated/statlinConfigVersion.cmake cmake/statlinDependencies.cmake
   DESTINATION ${STATLIN_INSTALL_CMAKEDIR})
+
+if(STATLIN_FUZZ)
+  # The solvers, which no harness runs (the readers build problems, never
+  # solve them), without instrumentation and unoptimised: the fuzz build then
+  # takes minutes, not most of an hour (direct/collocation.cpp alone).
+  foreach(lib statlin_direct statlin_shooting statlin_continuation)
+    target_compile_options(${lib} PRIVATE -fno-sanitize=all -fsanitize-coverage=0 -O0 -g0)
+  endforeach()
+endif()
 
 if(STATLIN_BUILD_TESTS)
   enable_testing()

@@ -20,7 +20,8 @@ build: configure
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
 
-# The unit and command-line tests built with AddressSanitizer and
+# The unit and command-line tests, and the replay of every fuzz input
+# (tests/fuzz/), built with AddressSanitizer and
 # UndefinedBehaviorSanitizer, in a folder of their own (build-sanitize/): any
 # report fails its test (but the system libraries' own leaks listed in
 # tests/sanitizer/lsan.supp).
@@ -28,9 +29,10 @@ SANITIZE_BUILD ?= build-sanitize
 sanitize: deps
 	cmake -S . -B $(SANITIZE_BUILD) -DCMAKE_BUILD_TYPE=Release -DSTATLIN_SANITIZE=address,undefined \
 	  -DSTATLIN_BUILD_PYTHON=OFF -DSTATLIN_BUILD_BENCHMARKS=OFF -DSTATLIN_MPI=OFF
-	cmake --build $(SANITIZE_BUILD) -j $(JOBS) --target statlin statlin_unit_tests statlin_cli_tests
+	cmake --build $(SANITIZE_BUILD) -j $(JOBS) --target statlin statlin_unit_tests statlin_cli_tests \
+	  fuzz_replay_config fuzz_replay_control_csv fuzz_replay_solution fuzz_replay_continuation
 	cd $(SANITIZE_BUILD) && LSAN_OPTIONS=suppressions=$(CURDIR)/tests/sanitizer/lsan.supp:print_suppressions=0 \
-	  ctest --output-on-failure -j $(JOBS) -L 'unit|cli'
+	  ctest --output-on-failure -j $(JOBS) -L 'unit|cli|fuzz-replay'
 
 demo: build
 	./scripts/demo.sh $(STATLIN)

@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <optional>
 #include <sstream>
 
@@ -29,12 +31,48 @@ nlohmann::json arguments_json(const ContinuePathOptions& options) {
   return j;
 }
 
+namespace {
+
+// The kind and range of every stored argument, checked before any is
+// converted: nlohmann converts a float to an int field by a cast, undefined
+// behaviour out of the int's range, and an out-of-range integer wraps.
+template <class Int>
+void check_integer(const nlohmann::json& args, const char* key, const std::string& file) {
+  if (!args.contains(key)) return;
+  const nlohmann::json& v = args.at(key);
+  const bool fits =
+      (v.is_number_unsigned() &&
+       v.get<std::uint64_t>() <= static_cast<std::uint64_t>(std::numeric_limits<Int>::max())) ||
+      (v.is_number_integer() && !v.is_number_unsigned() &&
+       v.get<std::int64_t>() >= static_cast<std::int64_t>(std::numeric_limits<Int>::min()) &&
+       v.get<std::int64_t>() <= static_cast<std::int64_t>(std::numeric_limits<Int>::max()));
+  if (!fits)
+    throw InputError(file + ": arguments." + key + " must be an integer from " +
+                     std::to_string(std::numeric_limits<Int>::min()) + " to " +
+                     std::to_string(std::numeric_limits<Int>::max()));
+}
+
+void check_stored_arguments(const nlohmann::json& args, const std::string& file) {
+  if (!args.is_object()) throw InputError(file + ": 'arguments' must be an object");
+  for (const char* key : {"max_steps", "nodes", "arcs", "mc_threads", "threads"})
+    check_integer<int>(args, key, file);
+  check_integer<long>(args, "mc_samples", file);
+  check_integer<long long>(args, "mc_seed", file);
+  for (const char* key : {"from", "to", "first_step", "min_step", "max_step", "max_wall"})
+    if (args.contains(key) &&
+        !(args.at(key).is_number() && std::isfinite(args.at(key).get<double>())))
+      throw InputError(file + ": arguments." + key + " must be a finite number");
+}
+
+}  // namespace
+
 ContinuePathOptions stored_arguments(const std::string& dir, ContinuePathOptions options) {
   const std::string settings = (std::filesystem::path(dir) / "continuation.json").string();
   std::ifstream in(settings);
   if (!in) throw InputError(settings + ": cannot read (is " + dir + " a path?)");
   try {
     const nlohmann::json stored = nlohmann::json::parse(in).at("arguments");
+    check_stored_arguments(stored, settings);
     stored.get_to(options);
     if (stored.contains("threads")) stored.at("threads").get_to(options.threads);
   } catch (const nlohmann::json::exception& e) {

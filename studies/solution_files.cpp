@@ -74,10 +74,17 @@ IndirectGuess indirect_guess(const StoredSolution& stored, const Eigen::MatrixXd
   g.costate = stored.costate;
   std::ifstream in(path);
   const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-  if (j.is_object() && j.contains("indirect") && j["indirect"].contains("unknown_values") &&
-      j["indirect"].value("arcs", 0) == arcs) {
-    const auto v = j["indirect"]["unknown_values"].get<std::vector<double>>();
-    g.unknowns = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+  if (!j.is_object() || !j.contains("indirect")) return g;
+  const nlohmann::json& ind = j["indirect"];
+  try {
+    if (ind.is_object() && ind.contains("unknown_values") && ind.value("arcs", 0) == arcs) {
+      const auto v = ind.at("unknown_values").get<std::vector<double>>();
+      g.unknowns = Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+      if (!g.unknowns.allFinite())
+        throw InputError(path + ": indirect.unknown_values has a non-finite entry");
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path + ": malformed key indirect (" + std::string(e.what()) + ")");
   }
   return g;
 }

@@ -99,3 +99,8 @@ foreach(case ${sweep_cases})
     set_tests_properties(Sweep.${case} PROPERTIES TIMEOUT 300 LABELS cli)
   endif()
 endforeach()
+
+# The libFuzzer harnesses of the readers of outside input (tests/fuzz/): with
+# STATLIN_FUZZ (clang, scripts/fuzz.sh) the fuzzers; otherwise their replay on
+# every corpus and crasher file (label fuzz-replay).
+add_subdirectory(fuzz)

@@ -1,7 +1,11 @@
 #include "config/config.hpp"
 
 #include <toml++/toml.h>
+#include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -16,12 +20,30 @@ struct Config::Impl {
 
 namespace {
 
+// A key or value as an error message shows it: on one line, control
+// characters escaped (a quoted TOML key may hold any).
+std::string printable(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", u);
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
 toml::table parse_or_throw(const std::string& text, const std::string& source) {
   try {
     return toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     std::ostringstream msg;
-    msg << source << ":" << e.source().begin.line << ": invalid TOML: " << e.description();
+    msg << source << ":" << e.source().begin.line
+        << ": invalid TOML: " << printable(std::string(e.description()));
     throw InputError(msg.str());
   }
 }
@@ -35,9 +57,9 @@ bool same_kind(const toml::node& a, const toml::node& b) {
   if (a.is_array() && b.is_array()) {
     const auto& aa = *a.as_array();
     const auto& bb = *b.as_array();
-    // An empty default array accepts any numbers; otherwise elements must match in kind.
+    // An empty default array accepts numbers; otherwise elements must match in kind.
     for (const auto& x : bb)
-      if (!aa.empty() && !same_kind(aa[0], x)) return false;
+      if (aa.empty() ? !is_numeric(x) : !same_kind(aa[0], x)) return false;
     return true;
   }
   return a.type() == b.type();
@@ -76,7 +98,7 @@ void Config::merge_toml(const std::string& text, const std::string& source) {
   for (const auto& [key, node] : user) {
     const std::string k(key.str());
     const toml::node* def = impl_->table.get(k);
-    if (def == nullptr) throw InputError(source + ": unknown config key '" + k + "'");
+    if (def == nullptr) throw InputError(source + ": unknown config key '" + printable(k) + "'");
     if (!same_kind(*def, node))
       throw InputError(source + ": config key '" + k + "' must be " + kind_name(*def));
     if (k == "problem" && node.value<std::string>() != def->value<std::string>())
@@ -194,9 +216,120 @@ nlohmann::json Config::to_json() const {
   return j;
 }
 
+namespace {
+
+// The TOML writer of Config::to_toml, for the values a config holds: every
+// double exactly (the fewest significant digits that read back to it, always
+// with a '.' or an exponent so that it reads back as a float; inf and nan as
+// TOML spells them), strings with TOML's escapes, arrays and inline tables.
+// (toml++'s own writer is not used: it has undefined behaviour on some floats.)
+void write_toml_string(std::ostream& out, const std::string& text) {
+  out << '"';
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    switch (c) {
+      case '"':
+        out << "\\\"";
+        break;
+      case '\\':
+        out << "\\\\";
+        break;
+      case '\n':
+        out << "\\n";
+        break;
+      case '\t':
+        out << "\\t";
+        break;
+      case '\r':
+        out << "\\r";
+        break;
+      default:
+        if (u < 0x20 || u == 0x7f) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", u);
+          out << buf;
+        } else {
+          out << c;
+        }
+    }
+  }
+  out << '"';
+}
+
+void write_toml_key(std::ostream& out, const std::string& key) {
+  const bool bare = !key.empty() && std::all_of(key.begin(), key.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+  });
+  if (bare)
+    out << key;
+  else
+    write_toml_string(out, key);
+}
+
+void write_toml_double(std::ostream& out, double v) {
+  if (std::isnan(v)) {
+    out << (std::signbit(v) ? "-nan" : "nan");
+    return;
+  }
+  if (std::isinf(v)) {
+    out << (v < 0 ? "-inf" : "inf");
+    return;
+  }
+  // The shortest of 15 to 17 significant digits that reads back to v.
+  char buf[40];
+  for (int digits = 15; digits <= 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v) break;
+  }
+  std::string text(buf);
+  if (text.find_first_of(".e") == std::string::npos) text += ".0";
+  out << text;
+}
+
+void write_toml_value(std::ostream& out, const toml::node& node) {
+  if (node.is_integer()) {
+    out << *node.value<int64_t>();
+  } else if (node.is_floating_point()) {
+    write_toml_double(out, *node.value<double>());
+  } else if (node.is_boolean()) {
+    out << (*node.value<bool>() ? "true" : "false");
+  } else if (node.is_string()) {
+    write_toml_string(out, *node.value<std::string>());
+  } else if (const toml::array* a = node.as_array()) {
+    out << '[';
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      if (i > 0) out << ", ";
+      write_toml_value(out, (*a)[i]);
+    }
+    out << ']';
+  } else if (const toml::table* t = node.as_table()) {
+    out << '{';
+    bool first = true;
+    for (const auto& [key, value] : *t) {
+      out << (first ? " " : ", ");
+      first = false;
+      write_toml_key(out, std::string(key.str()));
+      out << " = ";
+      write_toml_value(out, value);
+    }
+    out << (first ? "}" : " }");
+  } else {
+    // Dates and times: only where a problem's own defaults put them (a user's
+    // value must keep the default's kind), and toml++ writes them exactly.
+    node.visit([&](const auto& v) { out << v; });
+  }
+}
+
+}  // namespace
+
 std::string Config::to_toml() const {
   std::ostringstream out;
-  out << impl_->table;
+  for (const auto& [key, node] : impl_->table) {
+    write_toml_key(out, std::string(key.str()));
+    out << " = ";
+    write_toml_value(out, node);
+    out << '\n';
+  }
   return out.str();
 }
 

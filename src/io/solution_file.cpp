@@ -119,8 +119,23 @@ StoredSolution read_solution(const std::string& path) {
       }
     const auto z = j.at("z").get<std::vector<std::vector<double>>>();
     const int N = static_cast<int>(t.size());
-    if (N < 2 || static_cast<int>(u.size()) != N || static_cast<int>(z.size()) != N || !(s.tf > 0))
+    if (N < 2 || static_cast<int>(u.size()) != N || static_cast<int>(z.size()) != N ||
+        !(s.tf > 0) || !std::isfinite(s.tf))
       throw InputError(path + ": inconsistent solution arrays");
+    // Every node has as many controls (states) as the first, and at least one.
+    const auto rectangular = [&](const std::vector<std::vector<double>>& rows, const char* key) {
+      for (const auto& row : rows) {
+        if (row.empty() || row.size() != rows[0].size())
+          throw InputError(path + ": '" + key +
+                           "' has not the same number of entries at every node");
+        for (const double v : row)
+          if (!std::isfinite(v)) throw InputError(path + ": '" + key + "' has a non-finite entry");
+      }
+    };
+    rectangular(u, "u");
+    rectangular(z, "z");
+    for (const double v : t)
+      if (!std::isfinite(v)) throw InputError(path + ": 't' has a non-finite entry");
     const std::string interp = j.value("control_interpolation", std::string("piecewise-linear"));
     if (interp != "piecewise-linear" && interp != "piecewise-constant")
       throw InputError(path + ": unknown control_interpolation '" + interp + "'");
@@ -142,6 +157,11 @@ StoredSolution read_solution(const std::string& path) {
                                                              : Interpolation::piecewise_linear);
     s.guess.tf = s.tf;
     s.guess.control_interpolation = s.law.interpolation;
+    try {
+      s.law.validate();  // the times increase strictly
+    } catch (const InputError& e) {
+      throw InputError(path + ": " + e.what());
+    }
     if (j.contains("costate0") && j.contains("costate")) {
       const auto l0 = j.at("costate0").get<std::vector<double>>();
       const auto lam = j.at("costate").get<std::vector<std::vector<double>>>();
@@ -154,6 +174,8 @@ StoredSolution read_solution(const std::string& path) {
           for (std::size_t i = 0; i < l0.size(); ++i)
             s.costate(static_cast<Eigen::Index>(i), k) = lam[k][i];
         }
+        if (!s.costate.allFinite() || !s.costate0.allFinite())
+          throw InputError(path + ": a costate entry is not finite");
       }
     }
   } catch (const nlohmann::json::exception& e) {
