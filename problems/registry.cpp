@@ -34,6 +34,10 @@ namespace {
 struct Registrations {
   std::mutex mutex;
   std::map<std::string, ProblemEntry> by_name;
+  // The entries checked (checked_entry), by name: every lookup reads them, and
+  // checking parses every default config, so it is done once per registration.
+  std::vector<ProblemEntry> checked;
+  bool checked_current = false;
 };
 Registrations& registrations() {
   static Registrations r;
@@ -55,6 +59,7 @@ void register_problem(ProblemEntry entry) {
                            entry.name + "'");
   }
   r.by_name.emplace(entry.name, std::move(entry));
+  r.checked_current = false;
 }
 
 ProblemEntry checked_entry(ProblemEntry entry) {
@@ -87,14 +92,16 @@ ProblemEntry checked_entry(ProblemEntry entry) {
 
 std::vector<ProblemEntry> problem_registry() {
   (void)registry_detail::built_in_problem_headers();
-  std::vector<ProblemEntry> entries;
-  {
-    Registrations& r = registrations();
-    const std::lock_guard<std::mutex> lock(r.mutex);
-    for (const auto& [name, e] : r.by_name) entries.push_back(e);
+  Registrations& r = registrations();
+  const std::lock_guard<std::mutex> lock(r.mutex);
+  if (!r.checked_current) {
+    // A bad entry throws here, and again at the next lookup.
+    std::vector<ProblemEntry> entries;
+    for (const auto& [name, e] : r.by_name) entries.push_back(checked_entry(e));
+    r.checked = std::move(entries);
+    r.checked_current = true;
   }
-  for (auto& e : entries) e = checked_entry(std::move(e));
-  return entries;
+  return r.checked;
 }
 
 ProblemEntry find_problem(const std::string& name) {

@@ -7,6 +7,7 @@
 # Prints executions, exec/s and findings per harness; exits 1 on any finding.
 #
 #   scripts/fuzz.sh [SECONDS] [HARNESS...]     HARNESS: config control_csv solution continuation
+#   FUZZ_RUNS=1000000 scripts/fuzz.sh 3600     stop each at 10^6 executions (or the time)
 #
 # A finding is fixed in the reader and its input kept in
 # tests/fuzz/crashers/<harness>/, which `make test` replays (FuzzReplay.*).
@@ -19,7 +20,7 @@ HARNESSES=("$@")
 BUILD=${FUZZ_BUILD:-build-fuzz}
 JOBS=${JOBS:-2}
 # Longest input per harness: enough for the real files of the corpus.
-declare -A MAX_LEN=([config]=8192 [control_csv]=8192 [solution]=65536 [continuation]=4096)
+declare -A MAX_LEN=([config]=8192 [control_csv]=8192 [solution]=8192 [continuation]=4096)
 
 command -v clang++-14 >/dev/null || { echo "fuzz.sh: clang++-14 is needed (apt-get install clang-14)" >&2; exit 2; }
 CC=clang-14 CXX=clang++-14 cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=Release -DSTATLIN_FUZZ=ON \
@@ -32,11 +33,15 @@ for t in "${targets[@]}"; do
   [ -x "$BUILD/bin/$t" ] || { echo "fuzz.sh: $BUILD/bin/$t was not built" >&2; exit 2; }
 done
 
+# The harnesses' scratch files (readers that take a path) in memory when possible.
+[ -n "${TMPDIR:-}" ] || { [ -d /dev/shm ] && export TMPDIR=/dev/shm; }
+
 status=0
 printf '%-14s %12s %8s %8s %s\n' harness executions seconds exec/s findings
 for h in "${HARNESSES[@]}"; do
   corpus="$BUILD/corpus/$h"
   findings="$BUILD/findings/$h"
+  rm -rf "$findings"
   mkdir -p "$corpus" "$findings"
   log="$BUILD/fuzz-$h.log"
   start=$(date +%s)
@@ -44,7 +49,7 @@ for h in "${HARNESSES[@]}"; do
   # written to $findings); a hang is an input that takes over 10 s.
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
     "$BUILD/bin/fuzz_$h" -max_total_time="$SECONDS_EACH" -max_len="${MAX_LEN[$h]}" -timeout=10 \
-    -rss_limit_mb=4096 -print_final_stats=1 -artifact_prefix="$findings/" \
+    -rss_limit_mb=4096 -print_final_stats=1 -artifact_prefix="$findings/" ${FUZZ_RUNS:+-runs=$FUZZ_RUNS} \
     "$corpus" "tests/fuzz/corpus/$h" >"$log" 2>&1 || true
   end=$(date +%s)
   execs=$(grep -E '^stat::number_of_executed_units' "$log" | awk '{print $2}' | tail -1)

@@ -20,30 +20,79 @@ struct Config::Impl {
 
 namespace {
 
-// A key or value as an error message shows it: on one line, control
-// characters escaped (a quoted TOML key may hold any).
-std::string printable(const std::string& text) {
-  std::string out;
-  for (const char c : text) {
-    const auto u = static_cast<unsigned char>(c);
-    if (u < 0x20 || u == 0x7f) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\x%02x", u);
-      out += buf;
-    } else {
-      out += c;
+// Refuses, before toml++ sees it, TOML text that toml++ 3.3 does not survive:
+// a non-ASCII character outside a string or comment (never valid TOML; toml++
+// reaches an "unreachable" branch, undefined behaviour, on some of them), a
+// table header whose first character cannot start a key (`[ = 1`: an
+// assertion fails in toml++), and arrays or inline tables nested deeper than
+// kMaxNesting (its recursion).
+constexpr int kMaxNesting = 32;
+
+void check_parsable(const std::string& text, const std::string& source) {
+  int line = 1, depth = 0;
+  const auto refuse = [&](const std::string& why) {
+    throw InputError(source + ":" + std::to_string(line) + ": invalid TOML: " + why);
+  };
+  const std::size_t n = text.size();
+  const auto at = [&](std::size_t i) { return i < n ? text[i] : '\0'; };
+  const auto blank = [](char c) { return c == ' ' || c == '\t'; };
+  const auto starts_key = [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '"' ||
+           c == '\'' || c == ']';
+  };
+  bool line_start = true;  // only blanks so far on this line
+  for (std::size_t i = 0; i < n; ++i) {
+    const char c = text[i];
+    const bool header = line_start && depth == 0 && c == '[';
+    if (c != '\n' && !blank(c)) line_start = false;
+    if (c == '\n') {
+      ++line;
+      line_start = true;
+    } else if (header) {
+      std::size_t k = i + 1;
+      while (blank(at(k))) ++k;
+      if (at(k) == '[') ++k;
+      while (blank(at(k))) ++k;
+      if (k < n && !starts_key(at(k))) refuse("a table header must start with a key");
+    } else if (c == '#') {
+      while (i + 1 < n && text[i + 1] != '\n') ++i;
+    } else if (c == '"' || c == '\'') {
+      const bool multi = at(i + 1) == c && at(i + 2) == c;
+      const bool escapes = c == '"';
+      i += multi ? 3 : 1;
+      for (; i < n; ++i) {
+        if (text[i] == '\n') {
+          ++line;
+          if (!multi) break;  // an unterminated string: toml++ says so
+        } else if (escapes && text[i] == '\\') {
+          if (at(i + 1) == '\n') ++line;
+          ++i;
+        } else if (text[i] == c && (!multi || (at(i + 1) == c && at(i + 2) == c))) {
+          if (multi) {
+            i += 2;
+            for (int extra = 0; extra < 2 && at(i + 1) == c; ++extra) ++i;
+          }
+          break;
+        }
+      }
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxNesting)
+        refuse("arrays or tables nested deeper than " + std::to_string(kMaxNesting));
+    } else if (c == ']' || c == '}') {
+      depth = depth > 0 ? depth - 1 : 0;
+    } else if (static_cast<unsigned char>(c) >= 0x80) {
+      refuse("a non-ASCII character outside a string or comment");
     }
   }
-  return out;
 }
 
 toml::table parse_or_throw(const std::string& text, const std::string& source) {
+  check_parsable(text, source);
   try {
     return toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     std::ostringstream msg;
-    msg << source << ":" << e.source().begin.line
-        << ": invalid TOML: " << printable(std::string(e.description()));
+    msg << source << ":" << e.source().begin.line << ": invalid TOML: " << e.description();
     throw InputError(msg.str());
   }
 }
@@ -98,7 +147,7 @@ void Config::merge_toml(const std::string& text, const std::string& source) {
   for (const auto& [key, node] : user) {
     const std::string k(key.str());
     const toml::node* def = impl_->table.get(k);
-    if (def == nullptr) throw InputError(source + ": unknown config key '" + printable(k) + "'");
+    if (def == nullptr) throw InputError(source + ": unknown config key '" + k + "'");
     if (!same_kind(*def, node))
       throw InputError(source + ": config key '" + k + "' must be " + kind_name(*def));
     if (k == "problem" && node.value<std::string>() != def->value<std::string>())
@@ -126,8 +175,9 @@ void Config::apply_override(const std::string& assignment) {
   std::string text = key + " = " + value;
   // A bare word (e.g. `--set dispersion=diagonal`) is taken as a string.
   try {
+    check_parsable(text, source);
     (void)toml::parse(text);
-  } catch (const toml::parse_error&) {
+  } catch (const std::exception&) {  // InputError or toml::parse_error
     text = key + " = \"" + value + "\"";
   }
   merge_toml(text, source);
@@ -221,8 +271,10 @@ namespace {
 // The TOML writer of Config::to_toml, for the values a config holds: every
 // double exactly (the fewest significant digits that read back to it, always
 // with a '.' or an exponent so that it reads back as a float; inf and nan as
-// TOML spells them), strings with TOML's escapes, arrays and inline tables.
-// (toml++'s own writer is not used: it has undefined behaviour on some floats.)
+// TOML spells them), strings with TOML's escapes, arrays and inline tables;
+// one `key = value` line per key, in the table's (sorted) order. The fuzz
+// harness tests/fuzz/fuzz_config.cpp checks that it reads back to the same
+// values.
 void write_toml_string(std::ostream& out, const std::string& text) {
   out << '"';
   for (const char c : text) {

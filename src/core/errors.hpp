@@ -8,9 +8,29 @@
 
 namespace statlin {
 
+// The message of an InputError on one line: a control character (a file's
+// bytes quoted in the message may hold any) is shown as \xNN.
+inline std::string one_line(const std::string& text) {
+  static const char* const hex = "0123456789abcdef";
+  std::string out;
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f) {
+      out += "\\x";
+      out += hex[u >> 4];
+      out += hex[u & 15];
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
 // Bad input the user can fix: a config key, a file, a command-line value.
+// The message is one line (one_line).
 struct InputError : std::runtime_error {
-  using std::runtime_error::runtime_error;
+  explicit InputError(const std::string& message) : std::runtime_error(one_line(message)) {}
+  explicit InputError(const char* message) : InputError(std::string(message)) {}
 };
 
 // A numerical method failed (integrator, Newton, NLP); the message says where and why.
