@@ -23,13 +23,15 @@ namespace {
 // Refuses, before toml++ sees it, TOML text that toml++ 3.3 does not survive:
 // a non-ASCII character outside a string or comment (never valid TOML; toml++
 // reaches an "unreachable" branch, undefined behaviour, on some of them), a
-// table header whose first character cannot start a key (`[ = 1`: an
-// assertion fails in toml++), and arrays or inline tables nested deeper than
-// kMaxNesting (its recursion).
+// table header whose first character cannot start a key (`[ = 1`) and a '}'
+// where an array expects a value (`[1, }`; each an assertion that fails in
+// toml++), and arrays or inline tables nested deeper than kMaxNesting (its
+// recursion).
 constexpr int kMaxNesting = 32;
 
 void check_parsable(const std::string& text, const std::string& source) {
-  int line = 1, depth = 0;
+  int line = 1;
+  std::string open;  // the brackets open here: '[' (array or header) or '{'
   const auto refuse = [&](const std::string& why) {
     throw InputError(source + ":" + std::to_string(line) + ": invalid TOML: " + why);
   };
@@ -43,7 +45,7 @@ void check_parsable(const std::string& text, const std::string& source) {
   bool line_start = true;  // only blanks so far on this line
   for (std::size_t i = 0; i < n; ++i) {
     const char c = text[i];
-    const bool header = line_start && depth == 0 && c == '[';
+    const bool header = line_start && open.empty() && c == '[';
     if (c != '\n' && !blank(c)) line_start = false;
     if (c == '\n') {
       ++line;
@@ -76,10 +78,13 @@ void check_parsable(const std::string& text, const std::string& source) {
         }
       }
     } else if (c == '[' || c == '{') {
-      if (++depth > kMaxNesting)
+      open += c;
+      if (static_cast<int>(open.size()) > kMaxNesting)
         refuse("arrays or tables nested deeper than " + std::to_string(kMaxNesting));
-    } else if (c == ']' || c == '}') {
-      depth = depth > 0 ? depth - 1 : 0;
+    } else if (c == '}' && !open.empty() && open.back() == '[') {
+      refuse("'}' in an array");
+    } else if ((c == ']' || c == '}') && !open.empty()) {
+      open.pop_back();
     } else if (static_cast<unsigned char>(c) >= 0x80) {
       refuse("a non-ASCII character outside a string or comment");
     }

@@ -12,6 +12,7 @@
 
 #include "config/config.hpp"
 #include "core/errors.hpp"
+#include "io/csv.hpp"
 #include "io/solution_file.hpp"
 #include "problems/registry.hpp"
 #include "studies/continue_path.hpp"
@@ -175,6 +176,48 @@ TEST(InputReaders, ConfigMessagesStayOnOneLine) {
   expect_refusal(
       [] { load_problem_from_toml("problem = \"double_integrator\"\nx0 = [\n", "u.toml"); },
       {"u.toml"});
+}
+
+TEST(InputReaders, TomlThatTomlPlusPlusDoesNotSurviveIsRefusedFirst) {
+  // A non-ASCII character outside a string (toml++: an unreachable branch),
+  // a table header without a key (toml++: an assertion, the program aborted),
+  // a '}' where an array expects a value (an assertion too), arrays nested
+  // deeper than 32.
+  expect_refusal(
+      [] {
+        load_problem_from_toml("problem = \"double_integrator\"\ntime_weight=\xcd\x96 1\n",
+                               "a.toml");
+      },
+      {"a.toml:2", "non-ASCII"});
+  expect_refusal(
+      [] { load_problem_from_toml("problem = \"double_integrator\"\n[ = 1\n", "h.toml"); },
+      {"h.toml:2", "table header"});
+  expect_refusal(
+      [] { load_problem_from_toml("problem = \"double_integrator\"\n[[ .x]]\n", "h2.toml"); },
+      {"h2.toml:2", "table header"});
+  expect_refusal(
+      [] { load_problem_from_toml("problem = \"double_integrator\"\nx0 = [1.0, }\n", "b.toml"); },
+      {"b.toml:2", "array"});
+  const std::string deep = "problem = \"double_integrator\"\nx0 = " + std::string(40, '[') + "1" +
+                           std::string(40, ']') + "\n";
+  expect_refusal([&] { load_problem_from_toml(deep, "d.toml"); }, {"d.toml:2", "nested"});
+  // Still read: non-ASCII in strings and comments, brackets in strings, headers.
+  Config c = Config::from_toml(
+      "# é\ns = \"é [[[[\"\nt = '''\n]]]] ü'''\nv = [{a = [1]}, {}]\n[tab]\nx = 1\n[[arr]]\ny = "
+      "2\n",
+      "ok");
+  EXPECT_EQ(c.string("s"), "\xc3\xa9 [[[[");
+  // A --set value that is not TOML is a string, also when it is not ASCII.
+  Config d = Config::from_toml("problem = \"demo\"\nname = \"x\"\n", "defaults");
+  d.apply_override("name=é");
+  EXPECT_EQ(d.string("name"), "\xc3\xa9");
+}
+
+TEST(InputReaders, CsvMessagesQuotingACellStayOnOneLine) {
+  TempDir dir;
+  const std::string path = dir / "c.csv";
+  write_text(path, "t,u\n0,1\n1,2\r5\n");
+  expect_refusal([&] { read_csv(path); }, {"c.csv:3", "2\\x0d5"});
 }
 
 TEST(InputReaders, AnEmptyDefaultArrayAcceptsNumbersOnly) {
