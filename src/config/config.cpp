@@ -22,12 +22,34 @@ namespace {
 
 // Refuses, before toml++ sees it, TOML text that toml++ 3.3 does not survive:
 // a non-ASCII character outside a string or comment (never valid TOML; toml++
-// reaches an "unreachable" branch, undefined behaviour, on some of them), a
+// reaches an "unreachable" branch, undefined behaviour, on some of them, and
+// on those of unreachable_for_tomlpp in strings too), a
 // table header whose first character cannot start a key (`[ = 1`) and a '}'
 // where an array expects a value (`[1, }`; each an assertion that fails in
 // toml++), and arrays or inline tables nested deeper than kMaxNesting (its
 // recursion).
 constexpr int kMaxNesting = 32;
+
+// The code points toml++ 3.3's is_non_ascii_horizontal_whitespace does not
+// cover (its lookup table falls through to "unreachable"). toml++ may test a
+// character for whitespace wherever it is not in a comment, so these are
+// refused everywhere but in comments.
+bool unreachable_for_tomlpp(char32_t c) {
+  return (c > 0xA0 && c < 0x49A) || (c >= 0x2CEE && c < 0x30E8 && c != 0x3000) ||
+         (c >= 0xFBF6 && c < 0xFEFF);
+}
+
+// The code point of the UTF-8 sequence at text[i] (0 when it is not one).
+char32_t code_point_at(const std::string& text, std::size_t i) {
+  const auto b = [&](std::size_t k) {
+    return k < text.size() ? static_cast<unsigned char>(text[k]) : 0u;
+  };
+  const unsigned lead = b(i);
+  if (lead >= 0xC0 && lead < 0xE0) return ((lead & 0x1Fu) << 6) | (b(i + 1) & 0x3Fu);
+  if (lead >= 0xE0 && lead < 0xF0)
+    return ((lead & 0x0Fu) << 12) | ((b(i + 1) & 0x3Fu) << 6) | (b(i + 2) & 0x3Fu);
+  return 0;
+}
 
 void check_parsable(const std::string& text, const std::string& source) {
   int line = 1;
@@ -66,6 +88,8 @@ void check_parsable(const std::string& text, const std::string& source) {
         if (text[i] == '\n') {
           ++line;
           if (!multi) break;  // an unterminated string: toml++ says so
+        } else if (unreachable_for_tomlpp(code_point_at(text, i))) {
+          refuse("a character that toml++ cannot read here (only comments may hold it)");
         } else if (escapes && text[i] == '\\') {
           if (at(i + 1) == '\n') ++line;
           ++i;
@@ -276,14 +300,31 @@ namespace {
 // The TOML writer of Config::to_toml, for the values a config holds: every
 // double exactly (the fewest significant digits that read back to it, always
 // with a '.' or an exponent so that it reads back as a float; inf and nan as
-// TOML spells them), strings with TOML's escapes, arrays and inline tables;
+// TOML spells them), strings with TOML's escapes (non-ASCII too: the text is
+// ASCII), arrays and inline tables;
 // one `key = value` line per key, in the table's (sorted) order. The fuzz
 // harness tests/fuzz/fuzz_config.cpp checks that it reads back to the same
 // values.
 void write_toml_string(std::ostream& out, const std::string& text) {
   out << '"';
-  for (const char c : text) {
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
     const auto u = static_cast<unsigned char>(c);
+    if (u >= 0x80) {
+      // Non-ASCII as an escape (the text is UTF-8: toml++ checked it), so
+      // that the output is ASCII, which check_parsable always lets through.
+      const int extra = u >= 0xF0 ? 3 : u >= 0xE0 ? 2 : 1;
+      char32_t cp = u & (0x3Fu >> extra);
+      for (int k = 1; k <= extra && i + 1 < text.size(); ++k)
+        cp = (cp << 6) | (static_cast<unsigned char>(text[++i]) & 0x3Fu);
+      char buf[16];
+      if (cp > 0xFFFF)
+        std::snprintf(buf, sizeof buf, "\\U%08x", static_cast<unsigned>(cp));
+      else
+        std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(cp));
+      out << buf;
+      continue;
+    }
     switch (c) {
       case '"':
         out << "\\\"";

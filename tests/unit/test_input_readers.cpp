@@ -80,14 +80,15 @@ TEST(InputReaders, SolutionWithRaggedRowsIsRefused) {
 TEST(InputReaders, SolutionWithTimesThatDoNotIncreaseIsRefused) {
   TempDir dir;
   nlohmann::json j = small_solution();
-  j["t"] = {0.0, 0.7, 0.3};
+  j["t"] = {0.0, -0.5, 1.0};
   expect_refusal([&] { read_solution(written(dir, j, "t.json")); }, {"t.json", "increasing"});
   j["t"] = {0.0, 1.0, 1.0};
   expect_refusal([&] { read_solution(written(dir, j, "t2.json")); }, {"t2.json", "increasing"});
 }
 
-TEST(InputReaders, SolutionWithNonFiniteNumbersIsRefused) {
-  // JSON has no inf, but 1e999 reads as one.
+TEST(InputReaders, SolutionWithNumbersBeyondDoubleIsRefused) {
+  // JSON has no inf; nlohmann refuses 1e999 (and the reader would refuse a
+  // non-finite value).
   TempDir dir;
   const std::string base = small_solution().dump();
   const auto with = [&](const std::string& from, const std::string& to, const char* name) {
@@ -101,10 +102,8 @@ TEST(InputReaders, SolutionWithNonFiniteNumbersIsRefused) {
   };
   expect_refusal([&] { read_solution(with("\"tf\":1.0", "\"tf\":1e999", "tf.json")); },
                  {"tf.json"});
-  expect_refusal([&] { read_solution(with("[0.25,0.5]", "[0.25,1e999]", "z.json")); },
-                 {"z.json", "'z'"});
-  expect_refusal([&] { read_solution(with("[1.0,1.5]", "[1.0,-1e999]", "l.json")); },
-                 {"l.json", "costate"});
+  expect_refusal([&] { read_solution(with("[0.25,0.5]", "[0.25,1e999]", "z.json")); }, {"z.json"});
+  expect_refusal([&] { read_solution(with("[1.0,1.5]", "[1.0,-1e999]", "l.json")); }, {"l.json"});
 }
 
 TEST(InputReaders, SolutionWithAMalformedIndirectBlockIsRefused) {
@@ -165,7 +164,7 @@ TEST(InputReaders, ContinuationArgumentsWithANonFiniteNumberAreRefused) {
   const std::string d = continuation_dir(dir, "p", nlohmann::json::object());
   std::string text = "{\"arguments\": {\"from\": 1e999}}";
   write_text(d + "/continuation.json", text);
-  expect_refusal([&] { stored_arguments(d, {}); }, {"continuation.json", "from"});
+  expect_refusal([&] { stored_arguments(d, {}); }, {"continuation.json", "1e999"});
 }
 
 TEST(InputReaders, ConfigMessagesStayOnOneLine) {
@@ -203,14 +202,18 @@ TEST(InputReaders, TomlThatTomlPlusPlusDoesNotSurviveIsRefusedFirst) {
   expect_refusal([&] { load_problem_from_toml(deep, "d.toml"); }, {"d.toml:2", "nested"});
   // Still read: non-ASCII in strings and comments, brackets in strings, headers.
   Config c = Config::from_toml(
-      "# é\ns = \"é [[[[\"\nt = '''\n]]]] ü'''\nv = [{a = [1]}, {}]\n[tab]\nx = 1\n[[arr]]\ny = "
+      "# é σ\ns = \"→ [[[[\"\nt = '''\n]]]] 日'''\nv = [{a = [1]}, {}]\n[tab]\nx = 1\n[[arr]]\ny = "
       "2\n",
       "ok");
-  EXPECT_EQ(c.string("s"), "\xc3\xa9 [[[[");
+  EXPECT_EQ(c.string("s"), "\xe2\x86\x92 [[[[");
   // A --set value that is not TOML is a string, also when it is not ASCII.
   Config d = Config::from_toml("problem = \"demo\"\nname = \"x\"\n", "defaults");
-  d.apply_override("name=é");
-  EXPECT_EQ(d.string("name"), "\xc3\xa9");
+  d.apply_override("name=→");
+  EXPECT_EQ(d.string("name"), "\xe2\x86\x92");
+  // toml++ 3.3 cannot test U+00A1 to U+0499 (and two more ranges) for
+  // whitespace: refused outside comments, in strings too.
+  expect_refusal([&] { d.apply_override("name=é"); }, {"--set name", "toml++"});
+  expect_refusal([] { Config::from_toml("s = \"é\"\n", "e.toml"); }, {"e.toml:1"});
 }
 
 TEST(InputReaders, CsvMessagesQuotingACellStayOnOneLine) {
@@ -240,13 +243,16 @@ TEST(InputReaders, ConfigTomlWritesEveryValueExactly) {
   for (const double v : values) {
     char buf[40];
     std::snprintf(buf, sizeof buf, "%.17g", v);
-    c.apply_override(std::string("x=") + (std::isinf(v) ? "inf" : buf));
+    std::string literal = std::isinf(v) ? "inf" : buf;
+    if (literal.find_first_of(".en") == std::string::npos) literal += ".0";  // a float
+    c.apply_override("x=" + literal);
     const Config again = Config::from_toml(c.to_toml(), "round trip");
     EXPECT_TRUE(same_bits(again.number("x"), v)) << c.to_toml();
     EXPECT_THROW((void)again.integer("x"), InputError) << "a float written as an integer";
   }
   c.apply_override("x=nan");
   EXPECT_TRUE(std::isnan(Config::from_toml(c.to_toml(), "rt").number("x")));
+  c.apply_override("x=0.25");  // NaN is not equal to itself in the JSON below
   c.apply_override("n=-9223372036854775808");
   c.apply_override("s=\"tab\\t quote\\\" back\\\\ bell\\u0007 \\u00e9\"");
   c.apply_override("v=[1e-300, 2, -0.0]");
