@@ -35,8 +35,8 @@ constexpr int kMaxNesting = 32;
 // character for whitespace wherever it is not in a comment, so these are
 // refused everywhere but in comments.
 bool unreachable_for_tomlpp(char32_t c) {
-  return (c > 0xA0 && c < 0x49A) || (c >= 0x2CEE && c < 0x30E8 && c != 0x3000) ||
-         (c >= 0xFBF6 && c < 0xFEFF);
+  return (c > 0xA0 && c <= 0x499) || (c >= 0x2C5E && c <= 0x3057 && c != 0x3000) ||
+         (c >= 0xFB26 && c < 0xFEFF);
 }
 
 // The code point of the UTF-8 sequence at text[i] (0 when it is not one).
@@ -91,8 +91,10 @@ void check_parsable(const std::string& text, const std::string& source) {
         } else if (unreachable_for_tomlpp(code_point_at(text, i))) {
           refuse("a character that toml++ cannot read here (only comments may hold it)");
         } else if (escapes && text[i] == '\\') {
+          // The escaped character, when ASCII (toml++ tests the one after a
+          // backslash for whitespace: a non-ASCII one is checked above next).
           if (at(i + 1) == '\n') ++line;
-          ++i;
+          if (static_cast<unsigned char>(at(i + 1)) < 0x80) ++i;
         } else if (text[i] == c && (!multi || (at(i + 1) == c && at(i + 2) == c))) {
           if (multi) {
             i += 2;

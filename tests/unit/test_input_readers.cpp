@@ -214,6 +214,11 @@ TEST(InputReaders, TomlThatTomlPlusPlusDoesNotSurviveIsRefusedFirst) {
   // whitespace: refused outside comments, in strings too.
   expect_refusal([&] { d.apply_override("name=é"); }, {"--set name", "toml++"});
   expect_refusal([] { Config::from_toml("s = \"é\"\n", "e.toml"); }, {"e.toml:1"});
+  expect_refusal([] { Config::from_toml("s = \"\xef\xaf\xab\"\n", "f.toml"); },
+                 {"f.toml:1"});  // U+FBEB
+  // ... also right after a backslash in a string (U+FE7F)
+  expect_refusal([] { Config::from_toml("s = \"\"\"\\\xef\xb9\xbf\"\"\"\n", "g.toml"); },
+                 {"g.toml:1"});
 }
 
 TEST(InputReaders, CsvMessagesQuotingACellStayOnOneLine) {
