@@ -112,3 +112,8 @@ foreach(case p8 p7 p5 old-files)
     --bin $<TARGET_FILE:statlin> --work ${STATLIN_FLIGHT_WORK} ${case})
   set_tests_properties(Flight.${case} PROPERTIES TIMEOUT 300 LABELS "cli;flight")
 endforeach()
+
+# The libFuzzer harnesses of the readers of outside input (tests/fuzz/): with
+# STATLIN_FUZZ (clang, scripts/fuzz.sh) the fuzzers; otherwise their replay on
+# every corpus and crasher file (label fuzz-replay).
+add_subdirectory(fuzz)
