@@ -94,13 +94,19 @@ def write_text(out, name, text):
 
 
 def settings(reduced):
+    # Every run ends at convergence or at an iteration limit (IPOPT's max_iter,
+    # KINSOL's 50 Newton iterations), never at a wall-time limit: where a wall
+    # limit stops a run depends on the machine's load, and with the earlier
+    # 300 s limit Problem 8's multiple shooting converged on an idle machine
+    # (20 iterations) and stopped unconverged on a loaded one (12), which
+    # changed the table. The wall limits below are only a guard.
     if reduced:
         return dict(nodes=20, coarse_nodes=0, ms_intervals=10, mc=200, mc_big=0, paths=20, path_nodes=15,
-                    sigma_to=20.0, path_mc=100, indirect_wall=30, feedback_indirect_wall=30, ms_wall=30,
-                    alt_nodes=15)
+                    sigma_to=20.0, path_mc=100, indirect_wall=600, feedback_indirect_wall=600,
+                    ms_wall=600, alt_nodes=15)
     return dict(nodes=150, coarse_nodes=40, ms_intervals=40, mc=1000, mc_big=100000, paths=100, path_nodes=40,
-                sigma_to=100.0, path_mc=1000, indirect_wall=30, feedback_indirect_wall=300, ms_wall=300,
-                alt_nodes=40, mc_threads=2)
+                sigma_to=100.0, path_mc=1000, indirect_wall=3600, feedback_indirect_wall=3600,
+                ms_wall=3600, alt_nodes=40, mc_threads=2)
 
 
 def run(args, log):
