@@ -10,6 +10,7 @@
 #include "model/config_matrices.hpp"
 #include "problems/registry.hpp"
 #include "support/cli_run.hpp"
+#include "support/input_error.hpp"
 
 namespace statlin::testing {
 namespace {
@@ -31,21 +32,6 @@ empty = []
 
 Config defaults() {
   return Config::from_toml(kDefaults, "defaults");
-}
-
-// Runs `f`, expects an InputError whose message contains every one of `needles`.
-template <class F>
-void expect_input_error(F f, std::initializer_list<std::string> needles) {
-  try {
-    f();
-    ADD_FAILURE() << "no InputError thrown";
-  } catch (const InputError& e) {
-    const std::string msg = e.what();
-    for (const auto& n : needles) EXPECT_NE(msg.find(n), std::string::npos) << "message: " << msg;
-    EXPECT_EQ(msg.find('\n'), std::string::npos) << "message is not one line: " << msg;
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "wrong exception type: " << e.what();
-  }
 }
 
 TEST(Config, MergeRejectsUnknownKeyNamingKeyAndSource) {

@@ -18,23 +18,10 @@
 #include "studies/continue_path.hpp"
 #include "studies/solution_files.hpp"
 #include "support/cli_run.hpp"
+#include "support/input_error.hpp"
 
 namespace statlin::testing {
 namespace {
-
-template <class F>
-void expect_refusal(F f, std::initializer_list<std::string> needles) {
-  try {
-    f();
-    ADD_FAILURE() << "no InputError thrown";
-  } catch (const InputError& e) {
-    const std::string msg = e.what();
-    for (const auto& n : needles) EXPECT_NE(msg.find(n), std::string::npos) << "message: " << msg;
-    EXPECT_EQ(msg.find('\n'), std::string::npos) << "message is not one line: " << msg;
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "not an InputError: " << e.what();
-  }
-}
 
 // A small valid solution.json of the double integrator (3 nodes).
 nlohmann::json small_solution() {
@@ -68,22 +55,22 @@ TEST(InputReaders, SolutionWithRaggedRowsIsRefused) {
   TempDir dir;
   nlohmann::json j = small_solution();
   j["z"][2] = {1.0, 0.0, 7.0, 8.0};
-  expect_refusal([&] { read_solution(written(dir, j, "z.json")); }, {"z.json", "'z'"});
+  expect_input_error([&] { read_solution(written(dir, j, "z.json")); }, {"z.json", "'z'"});
   j = small_solution();
   j["u"][1] = {1.0, 2.0};
-  expect_refusal([&] { read_solution(written(dir, j, "u.json")); }, {"u.json", "'u'"});
+  expect_input_error([&] { read_solution(written(dir, j, "u.json")); }, {"u.json", "'u'"});
   j = small_solution();
   j["u"] = {nlohmann::json::array(), nlohmann::json::array(), nlohmann::json::array()};
-  expect_refusal([&] { read_solution(written(dir, j, "empty.json")); }, {"empty.json", "'u'"});
+  expect_input_error([&] { read_solution(written(dir, j, "empty.json")); }, {"empty.json", "'u'"});
 }
 
 TEST(InputReaders, SolutionWithTimesThatDoNotIncreaseIsRefused) {
   TempDir dir;
   nlohmann::json j = small_solution();
   j["t"] = {0.0, -0.5, 1.0};
-  expect_refusal([&] { read_solution(written(dir, j, "t.json")); }, {"t.json", "increasing"});
+  expect_input_error([&] { read_solution(written(dir, j, "t.json")); }, {"t.json", "increasing"});
   j["t"] = {0.0, 1.0, 1.0};
-  expect_refusal([&] { read_solution(written(dir, j, "t2.json")); }, {"t2.json", "increasing"});
+  expect_input_error([&] { read_solution(written(dir, j, "t2.json")); }, {"t2.json", "increasing"});
 }
 
 TEST(InputReaders, SolutionWithNumbersBeyondDoubleIsRefused) {
@@ -100,10 +87,12 @@ TEST(InputReaders, SolutionWithNumbersBeyondDoubleIsRefused) {
     write_text(path, text);
     return path;
   };
-  expect_refusal([&] { read_solution(with("\"tf\":1.0", "\"tf\":1e999", "tf.json")); },
-                 {"tf.json"});
-  expect_refusal([&] { read_solution(with("[0.25,0.5]", "[0.25,1e999]", "z.json")); }, {"z.json"});
-  expect_refusal([&] { read_solution(with("[1.0,1.5]", "[1.0,-1e999]", "l.json")); }, {"l.json"});
+  expect_input_error([&] { read_solution(with("\"tf\":1.0", "\"tf\":1e999", "tf.json")); },
+                     {"tf.json"});
+  expect_input_error([&] { read_solution(with("[0.25,0.5]", "[0.25,1e999]", "z.json")); },
+                     {"z.json"});
+  expect_input_error([&] { read_solution(with("[1.0,1.5]", "[1.0,-1e999]", "l.json")); },
+                     {"l.json"});
 }
 
 TEST(InputReaders, SolutionWithAMalformedIndirectBlockIsRefused) {
@@ -112,10 +101,10 @@ TEST(InputReaders, SolutionWithAMalformedIndirectBlockIsRefused) {
   j["indirect"] = {{"arcs", "one"}, {"unknown_values", {1.0}}};
   const std::string path = written(dir, j, "ind.json");
   const StoredSolution s = read_solution(path);
-  expect_refusal([&] { indirect_guess(s, s.guess.u, path, 1); }, {"ind.json", "indirect"});
+  expect_input_error([&] { indirect_guess(s, s.guess.u, path, 1); }, {"ind.json", "indirect"});
   j["indirect"] = {{"arcs", 1}, {"unknown_values", "x"}};
   const std::string path2 = written(dir, j, "ind2.json");
-  expect_refusal([&] { indirect_guess(s, s.guess.u, path2, 1); }, {"ind2.json", "indirect"});
+  expect_input_error([&] { indirect_guess(s, s.guess.u, path2, 1); }, {"ind2.json", "indirect"});
   j["indirect"] = 5;  // not an object: no unknowns, not an error
   const std::string path3 = written(dir, j, "ind3.json");
   EXPECT_EQ(indirect_guess(s, s.guess.u, path3, 1).unknowns.size(), 0);
@@ -143,7 +132,7 @@ TEST(InputReaders, ContinuationArgumentsOfTheWrongKindOrRangeAreRefused) {
   TempDir dir;
   const auto refused = [&](const char* name, const nlohmann::json& change, const char* key) {
     const std::string d = continuation_dir(dir, name, change);
-    expect_refusal([&] { stored_arguments(d, {}); }, {"continuation.json", key});
+    expect_input_error([&] { stored_arguments(d, {}); }, {"continuation.json", key});
   };
   refused("a", {{"max_steps", 1e300}}, "max_steps");
   refused("b", {{"nodes", 2.5}}, "nodes");
@@ -164,15 +153,15 @@ TEST(InputReaders, ContinuationArgumentsWithANonFiniteNumberAreRefused) {
   const std::string d = continuation_dir(dir, "p", nlohmann::json::object());
   std::string text = "{\"arguments\": {\"from\": 1e999}}";
   write_text(d + "/continuation.json", text);
-  expect_refusal([&] { stored_arguments(d, {}); }, {"continuation.json", "1e999"});
+  expect_input_error([&] { stored_arguments(d, {}); }, {"continuation.json", "1e999"});
 }
 
 TEST(InputReaders, ConfigMessagesStayOnOneLine) {
   // A quoted TOML key holds any character; the message shows it escaped.
-  expect_refusal(
+  expect_input_error(
       [] { load_problem_from_toml("problem = \"double_integrator\"\n\"a\\nb\" = 1\n", "k.toml"); },
       {"k.toml", "a\\x0ab"});
-  expect_refusal(
+  expect_input_error(
       [] { load_problem_from_toml("problem = \"double_integrator\"\nx0 = [\n", "u.toml"); },
       {"u.toml"});
 }
@@ -182,24 +171,24 @@ TEST(InputReaders, TomlThatTomlPlusPlusDoesNotSurviveIsRefusedFirst) {
   // a table header without a key (toml++: an assertion, the program aborted),
   // a '}' where an array expects a value (an assertion too), arrays nested
   // deeper than 32.
-  expect_refusal(
+  expect_input_error(
       [] {
         load_problem_from_toml("problem = \"double_integrator\"\ntime_weight=\xcd\x96 1\n",
                                "a.toml");
       },
       {"a.toml:2", "non-ASCII"});
-  expect_refusal(
+  expect_input_error(
       [] { load_problem_from_toml("problem = \"double_integrator\"\n[ = 1\n", "h.toml"); },
       {"h.toml:2", "table header"});
-  expect_refusal(
+  expect_input_error(
       [] { load_problem_from_toml("problem = \"double_integrator\"\n[[ .x]]\n", "h2.toml"); },
       {"h2.toml:2", "table header"});
-  expect_refusal(
+  expect_input_error(
       [] { load_problem_from_toml("problem = \"double_integrator\"\nx0 = [1.0, }\n", "b.toml"); },
       {"b.toml:2", "array"});
   const std::string deep = "problem = \"double_integrator\"\nx0 = " + std::string(40, '[') + "1" +
                            std::string(40, ']') + "\n";
-  expect_refusal([&] { load_problem_from_toml(deep, "d.toml"); }, {"d.toml:2", "nested"});
+  expect_input_error([&] { load_problem_from_toml(deep, "d.toml"); }, {"d.toml:2", "nested"});
   // Still read: non-ASCII in strings and comments, brackets in strings, headers.
   Config c = Config::from_toml(
       "# é σ\ns = \"→ [[[[\"\nt = '''\n]]]] 日'''\nv = [{a = [1]}, {}]\n[tab]\nx = 1\n[[arr]]\ny = "
@@ -212,28 +201,28 @@ TEST(InputReaders, TomlThatTomlPlusPlusDoesNotSurviveIsRefusedFirst) {
   EXPECT_EQ(d.string("name"), "\xe2\x86\x92");
   // toml++ 3.3 cannot test U+00A1 to U+0499 (and two more ranges) for
   // whitespace: refused outside comments, in strings too.
-  expect_refusal([&] { d.apply_override("name=é"); }, {"--set name", "toml++"});
-  expect_refusal([] { Config::from_toml("s = \"é\"\n", "e.toml"); }, {"e.toml:1"});
-  expect_refusal([] { Config::from_toml("s = \"\xef\xaf\xab\"\n", "f.toml"); },
-                 {"f.toml:1"});  // U+FBEB
+  expect_input_error([&] { d.apply_override("name=é"); }, {"--set name", "toml++"});
+  expect_input_error([] { Config::from_toml("s = \"é\"\n", "e.toml"); }, {"e.toml:1"});
+  expect_input_error([] { Config::from_toml("s = \"\xef\xaf\xab\"\n", "f.toml"); },
+                     {"f.toml:1"});  // U+FBEB
   // ... also right after a backslash in a string (U+FE7F)
-  expect_refusal([] { Config::from_toml("s = \"\"\"\\\xef\xb9\xbf\"\"\"\n", "g.toml"); },
-                 {"g.toml:1"});
+  expect_input_error([] { Config::from_toml("s = \"\"\"\\\xef\xb9\xbf\"\"\"\n", "g.toml"); },
+                     {"g.toml:1"});
 }
 
 TEST(InputReaders, CsvMessagesQuotingACellStayOnOneLine) {
   TempDir dir;
   const std::string path = dir / "c.csv";
   write_text(path, "t,u\n0,1\n1,2\r5\n");
-  expect_refusal([&] { read_csv(path); }, {"c.csv:3", "2\\x0d5"});
+  expect_input_error([&] { read_csv(path); }, {"c.csv:3", "2\\x0d5"});
 }
 
 TEST(InputReaders, AnEmptyDefaultArrayAcceptsNumbersOnly) {
   Config c = Config::from_toml("problem = \"demo\"\nextra = []\n", "defaults");
   c.merge_toml("extra = [1, 2.5]\n", "u.toml");
-  expect_refusal([&] { c.merge_toml("extra = [\"a\"]\n", "u.toml"); }, {"'extra'"});
-  expect_refusal([&] { c.merge_toml("extra = [1979-05-27]\n", "u.toml"); }, {"'extra'"});
-  expect_refusal([&] { c.merge_toml("extra = [[1.0]]\n", "u.toml"); }, {"'extra'"});
+  expect_input_error([&] { c.merge_toml("extra = [\"a\"]\n", "u.toml"); }, {"'extra'"});
+  expect_input_error([&] { c.merge_toml("extra = [1979-05-27]\n", "u.toml"); }, {"'extra'"});
+  expect_input_error([&] { c.merge_toml("extra = [[1.0]]\n", "u.toml"); }, {"'extra'"});
 }
 
 bool same_bits(double a, double b) {
