@@ -294,10 +294,17 @@ def case_max_wall(a):
     start = fresh(os.path.join(work, "mw-start"))
     run([a.bin, "solve", P5, "--nodes", "20", "--out", start])
     budget = 2.0
+    # Only the wall limit may stop these: tol 1e-300 cannot be met,
+    # acceptable_iter=0 turns off IPOPT's "acceptable level" exit and
+    # tiny_step_tol=0 its "search direction too small" one (a machine 1.2x
+    # faster than this one reached the first within the budget, one 2x faster
+    # would reach the second; with both off the direct solve ran 1244
+    # iterations in 20 s here).
+    never = ["--tol", "1e-300", "--max-iter", "1000000", "--ipopt-option", "acceptable_iter=0",
+             "--ipopt-option", "tiny_step_tol=0"]
     cases = {
-        "direct": ["solve", P5, "--nodes", "100", "--tol", "1e-300", "--max-iter", "100000"],
-        "multiple-shooting": ["solve", P5, "--method", "multiple-shooting", "--tol", "1e-300",
-                              "--max-iter", "100000"],
+        "direct": ["solve", P5, "--nodes", "100"] + never,
+        "multiple-shooting": ["solve", P5, "--method", "multiple-shooting"] + never,
         "indirect": ["solve", P5, "--method", "indirect", "--init",
                      os.path.join(start, "solution.json")],
     }
