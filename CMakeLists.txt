@@ -180,6 +180,7 @@ target_link_libraries(statlin_continuation PUBLIC statlin_shooting statlin_direc
 # run_sweep
 add_library(statlin_studies
   studies/solve.cpp
+  studies/strategy.cpp
   studies/compare.cpp
   studies/solution_files.cpp
   studies/solve_arguments.cpp

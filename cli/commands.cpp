@@ -162,6 +162,13 @@ Action add_solve_command(CLI::App& app) {
       "direct: refine the mesh from --nodes uniform nodes until every interval's "
       "local error (CVODES against the next node, relative) is below this");
   cmd->add_option("--max-nodes", a->solve.max_nodes, "--mesh-tol: the largest mesh (default 2000)");
+  cmd->add_option("--coarse-nodes", a->solve.coarse_nodes,
+                  "--strategy global: the coarse grid of its first solve and escape rounds "
+                  "(default 40)");
+  cmd->add_option("--strategy", a->solve.strategy,
+                  "direct: plain (one solve on --nodes) | refine (mesh refinement, --mesh-tol) | "
+                  "global (coarse grid, then relaxation escape and needle rounds; default: the "
+                  "config's `strategy`, else plain)");
   cmd->add_option("--arcs", a->solve.arcs, "indirect: shooting arcs K (1: single shooting)");
   cmd->add_option("--init", a->solve.init, "start from a solution.json");
   cmd->add_option("--max-iter", a->solve.max_iter, "NLP iteration limit");

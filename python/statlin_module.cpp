@@ -237,6 +237,7 @@ struct Solved {
     d["costate0"] = vector_of(s.costate0);
     d["config_toml"] = problem.config.to_toml();
     d["mesh"] = solution.mesh ? python_of(mesh_json(*solution.mesh)) : py::none();
+    d["strategy"] = solution.strategy ? python_of(strategy_json(*solution.strategy)) : py::none();
     return d;
   }
 };
@@ -475,7 +476,9 @@ PYBIND11_MODULE(_statlin, m) {
       .def_readwrite("lbfgs_history", &SolveArguments::lbfgs_history)
       .def_readwrite("ipopt_options", &SolveArguments::ipopt_options)
       .def_readwrite("mesh_tol", &SolveArguments::mesh_tol)
-      .def_readwrite("max_nodes", &SolveArguments::max_nodes);
+      .def_readwrite("max_nodes", &SolveArguments::max_nodes)
+      .def_readwrite("strategy", &SolveArguments::strategy)
+      .def_readwrite("coarse_nodes", &SolveArguments::coarse_nodes);
 
   py::class_<MonteCarloArguments>(m, "MonteCarloArguments")
       .def(py::init<>())

@@ -6,6 +6,7 @@
 #include "io/atomic_file.hpp"
 #include "io/outputs.hpp"
 #include "io/solution_file.hpp"
+#include "ocp/relaxed_ocp.hpp"
 #include "shooting/maximum_condition.hpp"
 
 namespace statlin {
@@ -39,6 +40,29 @@ nlohmann::json indirect_block(std::shared_ptr<const Ocp> ocp, const IndirectSolu
           {"report", is.summary.report()},
           {"switch_times", is.extremal.switch_t},
           {"maximum_condition", maximum}};
+}
+
+// io/solution_file.cpp writes t = s tf and read_solution divides by tf.
+InitialGuess start_as_read_back(const Ocp& writer, const Ocp& reader, const DirectSolution& s) {
+  InitialGuess g;
+  g.tf = s.tf;
+  g.z = s.z;
+  g.control_interpolation = s.control_interpolation;
+  const std::size_t N = s.s.size();
+  g.s.resize(N);
+  for (std::size_t k = 0; k < N; ++k) g.s[k] = s.s[k] * s.tf / s.tf;
+  g.s.front() = 0.0;
+  g.s.back() = 1.0;
+  Eigen::MatrixXd u = writer.export_controls(s.z, s.u);
+  if (dynamic_cast<const RelaxedOcp*>(&writer) != nullptr) {
+    const Eigen::Index n = u.rows() / 2;
+    Eigen::MatrixXd dominant(n, u.cols());
+    for (Eigen::Index k = 0; k < u.cols(); ++k)
+      dominant.col(k) = u.col(k).segment(u(2 * n, k) >= 0.5 ? 0 : n, n);
+    u = std::move(dominant);
+  }
+  g.u = reader.import_controls(g.z, u);
+  return g;
 }
 
 Scheme collocation_scheme(const Config& config, const std::string& flag) {
@@ -87,6 +111,30 @@ IndirectGuess indirect_guess(const StoredSolution& stored, const Eigen::MatrixXd
     throw InputError(path + ": malformed key indirect (" + std::string(e.what()) + ")");
   }
   return g;
+}
+
+nlohmann::json strategy_json(const StrategySummary& strategy) {
+  nlohmann::json stages = nlohmann::json::array();
+  for (const StrategyStage& st : strategy.stages) {
+    nlohmann::json j = {{"name", st.name},
+                        {"nodes", st.nodes},
+                        {"converged", st.converged},
+                        {"termination", st.termination},
+                        {"cost", st.cost},
+                        {"tf", st.tf},
+                        {"iterations", st.iterations},
+                        {"wall_s", st.wall_s}};
+    if (st.replaced_nodes >= 0) {
+      j["replaced_nodes"] = st.replaced_nodes;
+      j["largest_gain"] = st.largest_gain;
+    }
+    stages.push_back(j);
+  }
+  return {{"strategy", strategy.strategy},
+          {"kept", strategy.kept},
+          {"ended", strategy.ended},
+          {"wall_s", strategy.wall_s},
+          {"stages", stages}};
 }
 
 nlohmann::json write_solution_files(const std::filesystem::path& dir,
@@ -167,6 +215,7 @@ nlohmann::json write_solution_files(const std::filesystem::path& dir,
   nlohmann::json extra;
   if (const nlohmann::json c = chattering_json(solution); !c.is_null()) extra["chattering"] = c;
   if (const auto& m = solution.mesh) extra["mesh"] = mesh_json(*m);
+  if (const auto& st = solution.strategy) extra["strategy"] = strategy_json(*st);
   return write_solution_files(dir, solved, solution.solution, indirect, extra);
 }
 

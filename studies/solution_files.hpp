@@ -27,6 +27,16 @@ nlohmann::json indirect_block(std::shared_ptr<const Ocp> ocp, const IndirectSolu
 InitialGuess start_guess(const StoredSolution& stored, const std::string& problem, const Ocp& ocp,
                          const std::string& path);
 
+// The start `solve --init` reads from the solution.json of `solution`
+// written for `writer`, to the bit, without the file: the nodes through
+// t = s tf and back, the controls through their exported form (for a relaxed
+// solution its dominant control, u_a where alpha >= 1/2, else u_b) imported
+// by `reader`. A chain of solves started from these is the `solve --init`
+// chain a user runs by hand, and reaches the same minima (which local minimum
+// a solve reaches depends on rounding-level differences of its start).
+InitialGuess start_as_read_back(const Ocp& writer, const Ocp& reader,
+                                const DirectSolution& solution);
+
 // The collocation scheme: `flag` (--scheme) when given, else the config's
 // `scheme` key when the problem declares one (the feedback problems hold the
 // control on each interval), else the trapezoid. InputError naming the flag or
@@ -55,5 +65,7 @@ nlohmann::json write_solution_files(const std::filesystem::path& dir,
 nlohmann::json chattering_json(const Solution& solution);
 // The refinement's passes, as solution.json's `mesh` (docs/file-formats.md).
 nlohmann::json mesh_json(const MeshRefinementSummary& mesh);
+// solution.json's `strategy` block: the stages of solve_with_strategy.
+nlohmann::json strategy_json(const StrategySummary& strategy);
 
 }  // namespace statlin

@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "direct/collocation.hpp"
 #include "direct/mesh_refinement.hpp"
@@ -58,6 +59,29 @@ struct SolveStart {
   std::string origin;                     // recorded as the indirect block's `initialisation`
 };
 
+// One solve of a strategy (studies/strategy.hpp), as solution.json's
+// `strategy` block records it.
+struct StrategyStage {
+  std::string
+      name;  // "coarse", "fine", "relaxed-1", "escape-coarse-1", "escape-1", "needle-1", ...
+  int nodes = 0;
+  bool converged = false;
+  std::string termination;
+  double cost = 0.0, tf = 0.0;
+  int iterations = 0;
+  double wall_s = 0.0;
+  int replaced_nodes = -1;    // needle stages: nodes whose control the maximiser of H replaced
+  double largest_gain = 0.0;  // needle stages: the largest gain of H among them
+};
+
+struct StrategySummary {
+  std::string strategy;  // plain | refine | global
+  std::vector<StrategyStage> stages;
+  std::string kept;     // the stage whose solution is the answer
+  std::string ended;    // why the strategy stopped where it did
+  double wall_s = 0.0;  // all its stages
+};
+
 struct Solution {
   std::shared_ptr<const Ocp> ocp;  // the problem solved (the relaxed one with options.relaxed)
   Method method = Method::direct;
@@ -67,6 +91,7 @@ struct Solution {
   int arcs = 1;                // indirect: shooting arcs
   std::optional<ChatteringCheck> chattering;
   std::optional<MeshRefinementSummary> mesh;  // the refinement's passes, when refined
+  std::optional<StrategySummary> strategy;    // solve_with_strategy's stages
   std::string chattering_error;  // the relaxed law's check failed (the solution stands)
   bool converged() const { return solution.summary.converged; }
 };

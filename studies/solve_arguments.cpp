@@ -40,9 +40,9 @@ SolveOptions solve_options(const SolveArguments& a, const Config& config, StopFl
   o.indirect.newton.max_wall_s = a.max_wall;
   o.indirect.newton.stop = stop;
   o.relaxed = a.relaxed;
-  if (a.mesh_tol) {
+  if (solve_strategy(a, config, o.method) == Strategy::refine) {
     MeshRefinementOptions r;
-    r.tolerance = *a.mesh_tol;
+    if (a.mesh_tol) r.tolerance = *a.mesh_tol;
     r.max_nodes = a.max_nodes;
     o.refinement = r;
   }
@@ -52,6 +52,26 @@ SolveOptions solve_options(const SolveArguments& a, const Config& config, StopFl
   if (a.relaxed && a.scheme.empty()) o.direct.scheme = Scheme::trapezoidal_hold;
   validate(o);  // before --init is read or anything is written
   return o;
+}
+
+Strategy solve_strategy(const SolveArguments& a, const Config& config, Method method) {
+  const Strategy configured = configured_strategy(config);  // a bad config value is an error
+  if (a.coarse_nodes < 3) throw InputError("--coarse-nodes must be at least 3");
+  if (!a.strategy.empty()) {
+    const auto s = strategy_from_name(a.strategy);
+    if (!s) throw InputError("--strategy '" + a.strategy + "' is not one of " + kStrategyNames);
+    if (a.mesh_tol && *s != Strategy::refine)
+      throw InputError("--mesh-tol needs --strategy refine (or no --strategy)");
+    return *s;
+  }
+  if (a.mesh_tol) return Strategy::refine;
+  // The config's strategy is the default of a direct solve from the problem's
+  // guess on its own grid: --nodes fixes the mesh and --init gives the start,
+  // so either asks for one solve; the shooting methods and the relaxed problem
+  // are solved as they are.
+  if (method != Method::direct || a.relaxed || a.nodes > 0 || !a.init.empty())
+    return Strategy::plain;
+  return configured;
 }
 
 SolveStart solve_start(const SolveArguments& a, const ProblemInstance& problem, Method method) {
@@ -74,8 +94,11 @@ Solution solve_with_arguments(ProblemInstance& problem, const SolveArguments& ar
   if (arguments.nodes > 0)
     problem.config.apply_override("nodes=" + std::to_string(arguments.nodes));
   const SolveOptions options = solve_options(arguments, problem.config, stop);
+  const Strategy strategy = solve_strategy(arguments, problem.config, options.method);
+  GlobalStrategyOptions global;
+  global.coarse_nodes = arguments.coarse_nodes;
   const SolveStart start = solve_start(arguments, problem, options.method);
-  return solve(problem.ocp, options, start);
+  return solve_with_strategy(problem, strategy, options, start, global);
 }
 
 MonteCarloOptions monte_carlo_options(const MonteCarloArguments& a, StopFlag stop) {

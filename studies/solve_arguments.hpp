@@ -13,6 +13,7 @@
 #include "montecarlo/monte_carlo.hpp"
 #include "problems/registry.hpp"
 #include "studies/solve.hpp"
+#include "studies/strategy.hpp"
 
 namespace statlin {
 
@@ -27,7 +28,16 @@ struct SolveArguments {
   std::optional<double> mesh_tol;
   int max_nodes = 2000;
   std::vector<std::string> ipopt_options;
+  // --strategy (studies/strategy.hpp); empty: refine with --mesh-tol, plain
+  // with --nodes, --init, --relaxed or a method other than direct, else the
+  // config's `strategy` key (plain without one).
+  std::string strategy;
+  int coarse_nodes = 40;  // --coarse-nodes: the global strategy's coarse grid
 };
+
+// The strategy these arguments ask for, validated (InputError naming
+// --strategy, the config key or the option that excludes it).
+Strategy solve_strategy(const SolveArguments& arguments, const Config& config, Method method);
 
 // The options, every argument validated (InputError naming the flag) before
 // anything runs; `stop` goes to every long loop.
@@ -41,7 +51,7 @@ SolveStart solve_start(const SolveArguments& arguments, const ProblemInstance& p
 
 // `statlin solve` between reading the config and writing the files: the
 // config records the grid actually used (`nodes`), then the options, the
-// start and solve().
+// start and solve_with_strategy().
 Solution solve_with_arguments(ProblemInstance& problem, const SolveArguments& arguments,
                               StopFlag stop = nullptr);
 

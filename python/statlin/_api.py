@@ -262,6 +262,8 @@ class Solution:
         self.costate0 = _floats(data["costate0"])
         self.config = Config(_statlin.ConfigSpec(data["config_toml"], True, []))
         self.mesh = data.get("mesh")  # the mesh refinement's passes (solve(mesh_tol=...)), or None
+        # The strategy's stages (direct solves: solution.json's `strategy` block), or None.
+        self.strategy = data.get("strategy")
         self._handle = handle  # the C++ solution, written by the library's writer
         self._files = files  # or the text of the files it was read from
         self._file = path  # its solution.json on disk, when it came from or went there
@@ -382,6 +384,8 @@ _SOLVE_OPTIONS = {
     "ipopt_options": ("ipopt_options", _strings),
     "mesh_tol": ("mesh_tol", _float),
     "max_nodes": ("max_nodes", _int),
+    "strategy": ("strategy", _str),
+    "coarse_nodes": ("coarse_nodes", _int),
 }
 
 
@@ -439,7 +443,8 @@ def solve(config, method="direct", nodes=None, init=None, threads=1, **options):
     a Solution or a solution directory / solution.json; threads: as --threads;
     options: scheme, max_iter, tol, max_wall, arcs, lbfgs, lbfgs_history,
     fd_hessian, no_scaling, print_level, relaxed, chattering_pieces,
-    ipopt_options, mesh_tol, max_nodes (the `statlin solve` flags). ConvergenceError (with the
+    ipopt_options, mesh_tol, max_nodes, strategy, coarse_nodes (the `statlin solve` flags; strategy
+    "plain" | "refine" | "global", default as for `statlin solve`). ConvergenceError (with the
     last iterate in .solution) when it does not converge."""
     cfg = _as_config(config)
     args = _statlin.SolveArguments()

@@ -49,6 +49,12 @@ def test_an_unknown_solve_option_is_a_value_error_naming_it():
         (dict(mesh_tol=1e-6, scheme="hermite-simpson"),
          ["--mesh-tol", "1e-6", "--scheme", "hermite-simpson"]),
         (dict(method="indirect", mesh_tol=1e-6), ["--method", "indirect", "--mesh-tol", "1e-6"]),
+        (dict(strategy="best"), ["--strategy", "best"]),
+        (dict(strategy="global", method="indirect"),
+         ["--strategy", "global", "--method", "indirect"]),
+        (dict(strategy="global", relaxed=True), ["--strategy", "global", "--relaxed"]),
+        (dict(strategy="plain", mesh_tol=1e-6), ["--strategy", "plain", "--mesh-tol", "1e-6"]),
+        (dict(coarse_nodes=2), ["--coarse-nodes", "2"]),
     ],
 )
 def test_a_bad_solve_value_has_the_cli_message(cli, kwargs, flags):
@@ -83,6 +89,15 @@ def test_a_bad_solve_value_has_the_cli_message(cli, kwargs, flags):
 def test_a_solve_argument_of_the_wrong_type_is_a_value_error(kwargs):
     with pytest.raises(ValueError):
         statlin.solve(LO, **kwargs)
+
+
+def test_a_bad_configured_strategy_has_the_cli_message(cli):
+    expected = cli_message(cli, "solve", "powered_descent_saturated", "--set", "strategy=best",
+                           "--out", "/nonexistent/x")
+    assert expected == "strategy: 'best' is not plain, refine, global"
+    with pytest.raises(ValueError) as e:
+        statlin.solve(statlin.config("powered_descent_saturated", strategy="best"))
+    assert str(e.value) == expected
 
 
 def test_a_wrong_config_argument_to_solve_is_a_value_error():
