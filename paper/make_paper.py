@@ -121,116 +121,6 @@ def fmt(x, digits=4):
 
 # ---- per problem: the three methods and the Monte Carlo checks -----------------------
 
-# Local minima of the feedback problems (docs/studies/p7-local-minima.md, "the relaxed
-# problem"): the relaxed problem on the coarse grid, started from the paper-grid
-# solution, the classical coarse solve from its dominant control and the refinement
-# from there, in rounds (below); the lowest paper-grid optimum is kept as `direct`,
-# and every round is reported. The relaxed problem bounds the gains by 0.05 (u_a is free where
-# alpha = 0; the classical optima's gains stay below 6e-3).
-
-def escape_round(d, s, start, solve, suffix):
-    """One round from the paper-grid solution in `start`: relaxed, classical coarse, fine."""
-    n0 = s["coarse_nodes"]
-    r = {"start": start}
-    relaxed = solve("direct", "relaxed-coarse" + suffix, nodes=n0, relaxed=True,
-                    init=os.path.join(d, start), overrides=["gain_max=0.05"])
-    if not (relaxed and relaxed.converged):
-        return r, None
-    check = load(os.path.join(d, "relaxed-coarse" + suffix, "solution.json")).get("chattering", {})
-    r.update(relaxed_cost=relaxed.cost["total"],
-             chattering_cost=check.get("cost", {}).get("total"),
-             chattering_miss=check.get("target_miss"),
-             mixed_intervals=check.get("mixed_intervals", "-"))
-    again = solve("direct", "escape-coarse" + suffix, nodes=n0, init=relaxed)
-    if not (again and again.converged):
-        return r, None
-    r["coarse_cost"] = again.cost["total"]
-    fine = solve("direct", "escape" + suffix, nodes=s["nodes"], init=again)
-    if not (fine and fine.converged):
-        return r, None
-    r.update(escape_cost=fine.cost["total"], escape_tf=fine.tf)
-    return r, fine
-
-
-def keep_as_direct(d, best_dir, previous):
-    """The run in d/best_dir becomes the table's d/direct; the one it replaces moves to
-    d/previous."""
-    shutil.rmtree(os.path.join(d, previous), ignore_errors=True)
-    shutil.move(os.path.join(d, "direct"), os.path.join(d, previous))
-    shutil.copytree(os.path.join(d, best_dir), os.path.join(d, "direct"))
-
-
-# Rounds of the escape, each from the best paper-grid solution so far, until one
-# gains less than 1e-4 of the cost (at most ESCAPE_ROUNDS): which local minimum
-# one round reaches depends on rounding-level differences (a change of the AD
-# Hessian's arithmetic moved Problem 7's first round from 75906 to 76447).
-ESCAPE_ROUNDS = 3
-
-
-def relaxation_escape(key, d, s, direct, solve):
-    record = {"default_cost": direct.cost["total"], "default_tf": direct.tf,
-              "kept": "default", "kept_coarse": "direct-coarse", "rounds": []}
-    best, best_dir = direct, "direct"
-    for i in range(1, ESCAPE_ROUNDS + 1):
-        suffix = "" if i == 1 else "-%d" % i
-        r, fine = escape_round(d, s, best_dir, solve, suffix)
-        record["rounds"].append(r)
-        if fine is None or fine.cost["total"] >= best.cost["total"]:
-            break
-        gain = (best.cost["total"] - fine.cost["total"]) / abs(best.cost["total"])
-        best, best_dir = fine, "escape" + suffix
-        record.update(kept=best_dir, kept_coarse="escape-coarse" + suffix)
-        if gain < 1e-4:
-            break
-    # Round 1's figures at the top level, as before (the table of report.md).
-    record.update({k: v for k, v in record["rounds"][0].items() if k != "start"})
-    if best is not direct:
-        keep_as_direct(d, best_dir, "direct-default")
-        record["kept_cost"], record["kept_tf"] = best.cost["total"], best.tf
-    with open(os.path.join(d, "escape.json"), "w") as f:
-        json.dump(record, f, indent=1)
-    return best, record["kept_coarse"]
-
-# The maximum condition (docs/studies/p7-indirect.md, "The needle step"): the feedback problems' direct minima are weak minima, with
-# nodes where another maximum of H is higher. `statlin pmp --improve` puts the
-# maximiser there; the direct solve from it reaches a lower minimum (Problem 7:
-# 76304.54 -> 75652.36), from which the indirect method converges. Rounds
-# while the cost falls, at most NEEDLE_ROUNDS (a second round on Problem 7
-# goes back up; Problem 8 returns to the same minimum).
-NEEDLE_ROUNDS = 2
-
-
-def needle_step(key, d, s, direct, solve, run_pmp):
-    record = {"start_cost": direct.cost["total"], "start_tf": direct.tf, "rounds": []}
-    best, best_dir = direct, "direct"
-    for i in range(1, NEEDLE_ROUNDS + 1):
-        suffix = "" if i == 1 else "-%d" % i
-        start = os.path.join(d, "needle-start%s.json" % suffix)
-        if run_pmp(os.path.join(d, best_dir, "solution.json"), "needle-pmp" + suffix,
-                   ["--improve", start]) != 0:
-            break
-        replaced = load(start)["improvement"]["replaced_nodes"]
-        r = {"from": best_dir, "replaced": len(replaced),
-             "largest_gain": max([n["gain"] for n in replaced], default=0.0)}
-        record["rounds"].append(r)
-        if not replaced:
-            break
-        sol = solve("direct", "needle" + suffix, nodes=s["nodes"], init=start)
-        if not (sol and sol.converged):
-            break
-        r.update(cost=sol.cost["total"], tf=sol.tf)
-        # A return to the same minimum differs by rounding only: not a gain.
-        if sol.cost["total"] >= best.cost["total"] - 1e-7 * abs(best.cost["total"]):
-            break
-        best, best_dir = sol, "needle" + suffix
-    record["kept"] = best_dir
-    if best is not direct:
-        keep_as_direct(d, best_dir, "direct-before-needle")
-    with open(os.path.join(d, "needle.json"), "w") as f:
-        json.dump(record, f, indent=1)
-    return best
-
-
 def monte_carlo_into(out_dir, log, solution, **options):
     """statlin.monte_carlo of the solution file in `solution`, written into out_dir as
     `statlin mc --out` writes it: (mc.json's content, or None when it failed; wall s)."""
@@ -248,6 +138,19 @@ def monte_carlo_into(out_dir, log, solution, **options):
     wall = time.time() - t0
     log_call(log, call, "done", wall)
     return mc.json, wall
+
+
+def flight_gaps(path):
+    """The plan flown: solution.json's re-integration of the exported law by CVODES on the
+    SL system against the solver's final mean (position m, velocity m/s, mass kg), and
+    the law's verdict against the problem's flight tolerance."""
+    j = load(path)
+    gap = j["reintegration"]["final_mean_gap"]
+    if not gap:
+        return {"flies": False}
+    return {"flight_gap_pos": max(abs(gap[0]), abs(gap[1])),
+            "flight_gap_vel": max(abs(gap[2]), abs(gap[3])),
+            "flight_gap_mass": abs(gap[4]), "flies": bool(j["law"]["flies"])}
 
 
 def problem_pipeline(key, problem, out, s, log):
@@ -268,37 +171,36 @@ def problem_pipeline(key, problem, out, s, log):
         times.append((key, "direct", "pmp " + sub, wall))
         return code
 
-    # Mesh refinement: a solve on a coarse grid initialises the paper's grid.
-    # Cold at 150 nodes IPOPT found worse local minima of the feedback problems
-    # (with node-wise controls, Problem 8: cost 7.48e4 after 2074 iterations,
-    # 518 s; from 40 nodes: 4.79e4 after 136 iterations, 34 s in all).
-    coarse = {}
-    if s["coarse_nodes"] and not key.startswith("open_loop"):
-        solve("direct", "direct-coarse", nodes=s["coarse_nodes"])
-        coarse = dict(init=os.path.join(d, "direct-coarse"))
-    direct = solve("direct", "direct", nodes=s["nodes"], **coarse)
-    kept_coarse = "direct-coarse"
-    if coarse and direct and direct.converged:
-        direct, kept_coarse = relaxation_escape(key, d, s, direct, solve)
-        direct = needle_step(key, d, s, direct, solve, run_pmp)
+    # The feedback problems by the library's global strategy (studies/strategy.hpp,
+    # `statlin solve --strategy global`): a coarse grid, the paper's grid from it,
+    # rounds of the relaxation escape and of the needle step while the cost falls
+    # (their stages are in solution.json's `strategy` block and in report.md).
+    # Cold at 150 nodes IPOPT stops in worse local minima (Problem 7: 89028.66).
+    # The reduced run (no coarse grid) is one solve on its grid.
+    feedback = not key.startswith("open_loop")
+    globally = bool(s["coarse_nodes"]) and feedback
+    direct = solve("direct", "direct", nodes=s["nodes"],
+                   **(dict(strategy="global", coarse_nodes=s["coarse_nodes"]) if globally else {}))
     methods = [("direct", direct, "direct")]
     # Multiple shooting: on the open-loop problem with L-BFGS from the paper-grid
     # solution; on the feedback problems L-BFGS did not converge in 400 iterations,
-    # so the difference Hessian, from the coarse classical solution on the same
-    # grid of held controls (the intervals of multiple shooting).
+    # so the difference Hessian, from the collocation on its own grid of held
+    # controls (the intervals of multiple shooting) started from the direct solution.
     init = os.path.join(d, "direct")
     if key == "open_loop":
         methods.append(("multiple shooting", solve(
             "multiple-shooting", "ms", nodes=s["ms_intervals"] + 1, max_iter=500, init=init),
             "ms"))
-    elif coarse and s["coarse_nodes"] == s["ms_intervals"]:
-        methods.append(("multiple shooting", solve(
-            "multiple-shooting", "ms", nodes=s["ms_intervals"] + 1, fd_hessian=True, max_iter=100,
-            max_wall=s["ms_wall"], init=os.path.join(d, kept_coarse)), "ms"))
+    elif globally and direct and direct.converged:
+        start = solve("direct", "ms-start", nodes=s["ms_intervals"], init=init)
+        if start and start.converged:
+            methods.append(("multiple shooting", solve(
+                "multiple-shooting", "ms", nodes=s["ms_intervals"] + 1, fd_hessian=True,
+                max_iter=100, max_wall=s["ms_wall"], init=os.path.join(d, "ms-start")), "ms"))
     if key.startswith("open_loop"):
         methods.append(("indirect", solve("indirect", "indirect", init=init,
                                           max_wall=s["indirect_wall"]), "indirect"))
-    elif coarse:
+    elif globally:
         # From the minimum the needle step reaches, Problem 7 converges (about
         # 80 s); Problem 8 stops at a fold of the maximum it follows (docs/studies/p7-indirect.md).
         methods.append(("indirect", solve("indirect", "indirect", init=init, arcs=20,
@@ -315,6 +217,7 @@ def problem_pipeline(key, problem, out, s, log):
             for i, x in enumerate(STATES):
                 row["sl_std_" + x] = sol.std[-1][i]
             row["termination"] = sol.summary["termination"]
+            row.update(flight_gaps(os.path.join(d, sub, "solution.json")))
         if row["converged"]:
             for label, n, paths in (("mc1k", s["mc"], s["paths"]), ("mc100k", s["mc_big"], 0)):
                 if n == 0:
@@ -541,7 +444,8 @@ COLUMNS = (["problem", "method", "converged", "tf", "final_mass", "cost_total", 
            + ["mc1k_std_" + x for x in STATES] + ["mc1k_ci_" + x for x in STATES]
            + ["mc100k_std_" + x for x in STATES] + ["mc100k_ci_" + x for x in STATES]
            + ["iterations", "paper_tf", "diff_tf"] + ["paper_std_" + x for x in STATES]
-           + ["diff_std_" + x for x in STATES])
+           + ["diff_std_" + x for x in STATES]
+           + ["flight_gap_pos", "flight_gap_vel", "flight_gap_mass", "flies"])
 
 
 def write_table(out, rows):
@@ -580,7 +484,10 @@ def write_table(out, rows):
             sl_std=stds("sl_std_"), reint_std=stds("reint_std_"),
             mc1k_std=stds("mc1k_std_", "mc1k_ci_"), mc100k_std=stds("mc100k_std_", "mc100k_ci_"),
             paper_std=", ".join(str(r["paper_std_" + x]) for x in STATES),
-            iterations=str(r.get("iterations", "-"))))
+            iterations=str(r.get("iterations", "-")),
+            flight="-" if "flight_gap_pos" not in r else "%s m, %s m/s, %s kg (%s)" % (
+                fmt(r["flight_gap_pos"], 2), fmt(r["flight_gap_vel"], 2),
+                fmt(r["flight_gap_mass"], 2), PART("yes" if r["flies"] else "no"))))
     text = fill(read_template("table.md"), {"rows": "\n".join(md)}, "table.md")
     return write_text(out, "table.md", text)
 
@@ -591,41 +498,25 @@ def section(name, rows, **values):
     return PART(name, rows="\n".join(rows), **values) + "\n\n" if rows else ""
 
 
-def local_minima_section(out, s):
+def strategy_section(out, s):
+    """The stages of each direct solve by the global strategy (solution.json's `strategy`)."""
     rows = []
     for key, _ in PROBLEMS:
-        path = os.path.join(out, "runs", key, "escape.json")
-        if os.path.exists(path):
-            e = load(path)
-            start_cost = e["default_cost"]
-            for i, r in enumerate(e.get("rounds", [e])):
-                rows.append(PART(
-                    "local_minima_row", problem=label(key), round="%d" % (i + 1),
-                    start_cost=fmt(start_cost, 7), relaxed=fmt(r.get("relaxed_cost"), 7),
-                    mixed=str(r.get("mixed_intervals", "-")),
-                    chattering=fmt(r.get("chattering_cost"), 7),
-                    miss=fmt(r.get("chattering_miss"), 2), coarse=fmt(r.get("coarse_cost"), 7),
-                    escape=fmt(r.get("escape_cost"), 7), kept=e["kept"] if i == 0 else ""))
-                if r.get("escape_cost") is not None:
-                    start_cost = min(start_cost, r["escape_cost"])
-    return section("local_minima", rows, coarse="%d" % s["coarse_nodes"], nodes="%d" % s["nodes"],
-                   rounds="%d" % ESCAPE_ROUNDS)
-
-
-def needle_section(out):
-    rows = []
-    for key, _ in PROBLEMS:
-        path = os.path.join(out, "runs", key, "needle.json")
-        if not os.path.exists(path):
+        path = os.path.join(out, "runs", key, "direct", "solution.json")
+        st = load(path).get("strategy") if os.path.exists(path) else None
+        if not st or st["strategy"] != "global":
             continue
-        e = load(path)
-        for i, r in enumerate(e["rounds"]):
+        for stage in st["stages"]:
+            replaced = stage.get("replaced_nodes")
             rows.append(PART(
-                "needle_row", problem=label(key), round="%d" % (i + 1), start=r["from"],
-                replaced="%d" % r["replaced"], largest_gain=fmt(r["largest_gain"], 3),
-                cost=fmt(r.get("cost"), 7), tf=fmt(r.get("tf"), 6),
-                kept=e["kept"] if i == 0 else ""))
-    return section("needle", rows, rounds="%d" % NEEDLE_ROUNDS)
+                "strategy_row", problem=label(key),
+                stage=stage["name"] + (" *" if stage["name"] == st["kept"] else ""),
+                nodes="%d" % stage["nodes"], iterations="%d" % stage["iterations"],
+                cost=fmt(stage["cost"], 7) if stage["converged"] else "no (%s)" % stage["termination"],
+                tf=fmt(stage["tf"], 6),
+                replaced="" if replaced is None else "%d (%s)" % (replaced, fmt(stage["largest_gain"], 3)),
+                wall=fmt(stage["wall_s"], 3)))
+    return section("strategy", rows, coarse="%d" % s["coarse_nodes"], nodes="%d" % s["nodes"])
 
 
 def pontryagin_section(out):
@@ -729,7 +620,7 @@ def write_report(out, s, reduced, table, paths, access, alternatives, wall, time
         "printed_Q_scale": WEIGHTS_PRINTED["Q_scale"],
         "printed_gain_penalty": WEIGHTS_PRINTED["gain_penalty"],
         "alt_nodes": "%d" % s["alt_nodes"], "alternatives": alternatives,
-        "local_minima": local_minima_section(out, s), "needle": needle_section(out),
+        "strategy": strategy_section(out, s),
         "pontryagin": pontryagin_section(out),
         "paths": "".join(line + "\n" for name, p in paths.items() for line in path_lines(name, p)),
         "accessibility": access,

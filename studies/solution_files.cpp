@@ -123,7 +123,9 @@ nlohmann::json strategy_json(const StrategySummary& strategy) {
                         {"cost", st.cost},
                         {"tf", st.tf},
                         {"iterations", st.iterations},
-                        {"wall_s", st.wall_s}};
+                        {"wall_s", st.wall_s},
+                        {"eval_s", st.eval_s},
+                        {"ipopt_s", st.ipopt_s}};
     if (st.replaced_nodes >= 0) {
       j["replaced_nodes"] = st.replaced_nodes;
       j["largest_gain"] = st.largest_gain;

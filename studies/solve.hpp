@@ -69,7 +69,11 @@ struct StrategyStage {
   std::string termination;
   double cost = 0.0, tf = 0.0;
   int iterations = 0;
-  double wall_s = 0.0;
+  double wall_s = 0.0;  // the stage's, all of it
+  // Of which in the NLP's function and derivative evaluations (statlin's) and
+  // in IPOPT itself (MUMPS' factorizations, mostly); the rest is the
+  // stage's own work (the needle stage's check of the maximum condition).
+  double eval_s = 0.0, ipopt_s = 0.0;
   int replaced_nodes = -1;    // needle stages: nodes whose control the maximiser of H replaced
   double largest_gain = 0.0;  // needle stages: the largest gain of H among them
 };

@@ -45,6 +45,8 @@ StrategyStage stage_of(const std::string& name, const DirectSolution& s, double 
   st.tf = s.tf;
   st.iterations = s.summary.iterations;
   st.wall_s = wall_s;
+  st.eval_s = s.summary.function_eval_s;
+  st.ipopt_s = s.summary.wall_s - s.summary.function_eval_s;
   return st;
 }
 
