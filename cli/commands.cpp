@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <optional>
 
@@ -169,7 +170,10 @@ Action add_solve_command(CLI::App& app) {
                   "direct: plain (one solve on --nodes) | refine (mesh refinement, --mesh-tol) | "
                   "global (coarse grid, then relaxation escape and needle rounds; default: the "
                   "config's `strategy`, else plain)");
-  cmd->add_option("--arcs", a->solve.arcs, "indirect: shooting arcs K (1: single shooting)");
+  cmd->add_option("--arcs", a->solve.arcs,
+                  "indirect: shooting arcs K (1: single shooting; default: the config's `arcs`, "
+                  "else 1)")
+      ->check(CLI::Range(1, std::numeric_limits<int>::max()));
   cmd->add_option("--init", a->solve.init, "start from a solution.json");
   cmd->add_option("--max-iter", a->solve.max_iter, "NLP iteration limit");
   cmd->add_option("--max-wall", a->solve.max_wall, "NLP time limit in seconds");

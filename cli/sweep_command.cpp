@@ -4,6 +4,7 @@
 // DIR/sweep.json and DIR/sweep.csv.
 #include <cstdio>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <optional>
 
@@ -36,7 +37,9 @@ Action add_sweep_command(CLI::App& app, const ProcessGroup& group) {
   cmd->add_option("--nodes", o.solve.nodes,
                   "grid nodes (default: the config's `nodes`; 41 for shooting)");
   cmd->add_option("--scheme", o.solve.scheme, std::string("collocation: ") + kSchemeNames);
-  cmd->add_option("--arcs", o.solve.arcs, "indirect: shooting arcs");
+  cmd->add_option("--arcs", o.solve.arcs,
+                  "indirect: shooting arcs (default: the config's `arcs`, else 1)")
+      ->check(CLI::Range(1, std::numeric_limits<int>::max()));
   cmd->add_option("--init", o.solve.init, "start every point from a solution.json");
   cmd->add_option("--max-iter", o.solve.max_iter, "NLP iteration limit of each solve");
   cmd->add_option("--max-wall", o.solve.max_wall, "time limit of each solve, s");

@@ -13,7 +13,7 @@ import os
 import re
 import sys
 
-TIME_KEYS = {"wall_s", "function_eval_s", "evaluation_s", "report"}
+TIME_KEYS = {"wall_s", "function_eval_s", "ipopt_s", "evaluation_s", "report"}
 TIME_COLUMNS = {"wall_s", "wall (s)"}
 
 

@@ -124,7 +124,7 @@ nlohmann::json strategy_json(const StrategySummary& strategy) {
                         {"tf", st.tf},
                         {"iterations", st.iterations},
                         {"wall_s", st.wall_s},
-                        {"eval_s", st.eval_s},
+                        {"function_eval_s", st.eval_s},
                         {"ipopt_s", st.ipopt_s}};
     if (st.replaced_nodes >= 0) {
       j["replaced_nodes"] = st.replaced_nodes;

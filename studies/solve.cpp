@@ -129,6 +129,29 @@ Solution solve(std::shared_ptr<const Ocp> ocp, const SolveOptions& options,
       }
       break;
     case Method::multiple_shooting: {
+      // Without a start, the held collocation on the same nodes: the control
+      // multiple shooting holds on each interval, at the price of one NLP
+      // without sensitivities (cold from the problem's guess, Problem 5's
+      // multiple shooting stopped at Solved_To_Acceptable_Level, dual
+      // infeasibility 48, after 69 iterations; from the held collocation it
+      // converges in 40).
+      std::optional<InitialGuess> from_collocation;
+      if (guess == nullptr) {
+        DirectOptions held = options.direct;
+        held.scheme = Scheme::trapezoidal_hold;
+        held.mesh.clear();
+        const DirectSolution start_solution = solve_collocation(ocp, held);
+        if (!start_solution.summary.converged)
+          throw SolverError(
+              "the held collocation that initialises multiple shooting did not converge (" +
+              start_solution.summary.termination + ")" +
+              (start_solution.summary.nonfinite.empty()
+                   ? std::string()
+                   : "; last non-finite evaluation: " + start_solution.summary.nonfinite));
+        from_collocation = initial_guess_from(start_solution);
+        guess = &*from_collocation;
+        out.initialisation = "held collocation, " + std::to_string(options.direct.nodes) + " nodes";
+      }
       MultipleShootingOptions ms;
       ms.intervals = options.direct.nodes - 1;
       ms.ipopt = options.direct.ipopt;

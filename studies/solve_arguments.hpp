@@ -19,7 +19,8 @@ namespace statlin {
 
 struct SolveArguments {
   std::string method = "direct", scheme, init;
-  int nodes = 0, max_iter = 3000, print_level = 0, arcs = 1, threads = 1;
+  // arcs 0: the config's `arcs` (the indirect method's shooting arcs), else 1.
+  int nodes = 0, max_iter = 3000, print_level = 0, arcs = 0, threads = 1;
   double max_wall = 600.0, tol = 1e-8;
   bool lbfgs = false, no_scaling = false, relaxed = false, fd_hessian = false;
   int chattering_pieces = 8, lbfgs_history = 6;
@@ -36,8 +37,14 @@ struct SolveArguments {
 };
 
 // The strategy these arguments ask for, validated (InputError naming
-// --strategy, the config key or the option that excludes it).
+// --strategy, the config key or the option that excludes it). For the
+// indirect method without --init, the strategy of the collocation it starts
+// from (the config's makes `solve --method indirect` start where `solve`
+// ends); plain otherwise for the methods other than direct.
 Strategy solve_strategy(const SolveArguments& arguments, const Config& config, Method method);
+
+// The indirect method's shooting arcs: --arcs, else the config's `arcs`, else 1.
+int shooting_arcs(const SolveArguments& arguments, const Config& config);
 
 // The options, every argument validated (InputError naming the flag) before
 // anything runs; `stop` goes to every long loop.

@@ -204,7 +204,7 @@ SweepRow run_point(const SweepOptions& o, long k, std::size_t nx) {
       c.out = (dir / "path").string();
       c.nodes = o.solve.nodes;
       c.scheme = o.solve.scheme;
-      c.arcs = o.solve.arcs;
+      c.arcs = shooting_arcs(o.solve, problem.config);
       c.threads = o.solve.threads;
       c.stop = o.stop;
       const ContinuePathSummary path = continue_path(c);

@@ -455,6 +455,8 @@ def solve(config, method="direct", nodes=None, init=None, threads=1, **options):
             raise ValueError(f"nodes must be positive, not {args.nodes}")
     args.threads = _int("threads", threads)
     _set_options(args, options, _SOLVE_OPTIONS, "solve")
+    if "arcs" in options and args.arcs < 1:  # 0 is the library's "not given"
+        raise ValueError("--arcs must be at least 1")
     with _SolutionPath(init) as start:
         if start.path is not None:
             args.init = start.path

@@ -107,6 +107,16 @@ def interrupt(args, sig, after_s, ready=None):
     return p, err, time.monotonic() - t_sig
 
 
+# IPOPT options under which only a wall limit or a signal stops a solve: tol
+# 1e-300 cannot be met, acceptable_iter=0 turns off IPOPT's "acceptable level"
+# exit and tiny_step_tol=0 its "search direction too small" one (a machine 1.2x
+# faster than this one reached the first within a 2 s budget, one 2x faster
+# would reach the second; with both off Problem 5's 100-node collocation ran
+# 1244 iterations in 20 s here).
+NEVER = ["--tol", "1e-300", "--max-iter", "1000000", "--ipopt-option", "acceptable_iter=0",
+         "--ipopt-option", "tiny_step_tol=0"]
+
+
 def case_signals(a):
     work = a.work
     start = fresh(os.path.join(work, "p5-start"))
@@ -117,13 +127,14 @@ def case_signals(a):
     with open(control, "w") as f:
         f.write("t,u_a\n0,6\n1,-6\n")
     long_runs = {
-        # tol = 1e-300 is never reached: IPOPT iterates until stopped.
-        "solve direct": ["solve", P5, "--nodes", "100", "--tol", "1e-300", "--max-iter", "100000"],
+        # tol = 1e-300 is never reached and IPOPT's other exits are off (NEVER):
+        # IPOPT iterates until stopped.
+        "solve direct": ["solve", P5, "--nodes", "100"] + NEVER,
         # From a 20-node collocation the shooting of Problem 5 runs for minutes.
         "solve indirect": ["solve", P5, "--method", "indirect", "--init",
                            os.path.join(start, "solution.json")],
-        "solve multiple-shooting": ["solve", P5, "--method", "multiple-shooting", "--tol",
-                                    "1e-300", "--max-iter", "100000"],
+        "solve multiple-shooting": ["solve", P5, "--method", "multiple-shooting", "--init",
+                                    os.path.join(start, "solution.json")] + NEVER,
         "mc": ["mc", os.path.join(osc, "solution.json"), "--samples", "50000000"],
         "simulate": ["simulate", "double_integrator", "--control", control, "--samples",
                      "50000000"],
@@ -294,17 +305,10 @@ def case_max_wall(a):
     start = fresh(os.path.join(work, "mw-start"))
     run([a.bin, "solve", P5, "--nodes", "20", "--out", start])
     budget = 2.0
-    # Only the wall limit may stop these: tol 1e-300 cannot be met,
-    # acceptable_iter=0 turns off IPOPT's "acceptable level" exit and
-    # tiny_step_tol=0 its "search direction too small" one (a machine 1.2x
-    # faster than this one reached the first within the budget, one 2x faster
-    # would reach the second; with both off the direct solve ran 1244
-    # iterations in 20 s here).
-    never = ["--tol", "1e-300", "--max-iter", "1000000", "--ipopt-option", "acceptable_iter=0",
-             "--ipopt-option", "tiny_step_tol=0"]
     cases = {
-        "direct": ["solve", P5, "--nodes", "100"] + never,
-        "multiple-shooting": ["solve", P5, "--method", "multiple-shooting"] + never,
+        "direct": ["solve", P5, "--nodes", "100"] + NEVER,
+        "multiple-shooting": ["solve", P5, "--method", "multiple-shooting", "--init",
+                              os.path.join(start, "solution.json")] + NEVER,
         "indirect": ["solve", P5, "--method", "indirect", "--init",
                      os.path.join(start, "solution.json")],
     }
@@ -346,6 +350,8 @@ def case_nan(a):
     with open(control, "w") as f:
         f.write("t,u_a\n0,6\n1,-6\n")
     fault = ["--set", "fault_nan_beyond=0.5"]
+    good = fresh(os.path.join(work, "nan-good"))
+    run([a.bin, "solve", "double_integrator", "--out", good])
     runs = {
         "simulate": ["simulate", "double_integrator", "--control", control] + fault,
         "solve direct": ["solve", "double_integrator"] + fault,
@@ -353,12 +359,13 @@ def case_nan(a):
         # against the NaN: seconds per IPOPT iteration, so a small grid and
         # --max-wall (the message is the same).
         "solve multiple-shooting": ["solve", "double_integrator", "--method",
-                                    "multiple-shooting", "--nodes", "6", "--max-wall",
-                                    "2"] + fault,
+                                    "multiple-shooting", "--nodes", "6", "--max-wall", "2",
+                                    "--init", os.path.join(good, "solution.json")] + fault,
+        # Without --init, from the held collocation, which meets the NaN first.
+        "solve multiple-shooting cold": ["solve", "double_integrator", "--method",
+                                         "multiple-shooting", "--nodes", "6"] + fault,
         "solve indirect": ["solve", "double_integrator", "--method", "indirect"] + fault,
     }
-    good = fresh(os.path.join(work, "nan-good"))
-    run([a.bin, "solve", "double_integrator", "--out", good])
     # The same solution flown with the fault switched on in its config.
     solution = json.load(open(os.path.join(good, "solution.json")))
     solution["config_toml"] = solution["config_toml"].replace("fault_nan_beyond = 0.0",

@@ -381,7 +381,7 @@ def strip_law(src, dst):
         json.dump(j, f, indent=2)
 
 
-VOLATILE = ("wall_s", "function_eval_s", "solution")
+VOLATILE = ("wall_s", "function_eval_s", "ipopt_s", "solution")
 
 
 def without_volatile(x):

@@ -5,6 +5,7 @@
 
 #include "problems/registry.hpp"
 #include "studies/solution_files.hpp"
+#include "studies/solve_arguments.hpp"
 #include "studies/strategy.hpp"
 
 namespace statlin::testing {
@@ -38,6 +39,31 @@ TEST(GlobalStrategy, FindsTheLowerOfTwoLocalMinimaOfProblemSeven) {
   EXPECT_NEAR(again.solution.cost.total, global.solution.cost.total,
               1e-6 * global.solution.cost.total);
   EXPECT_LE(again.solution.summary.iterations, 30);
+}
+
+// The user's one command for the indirect method on Problem 7 (eps = 0.02):
+// no --init, no --arcs. It starts from the global strategy's 150-node
+// solution (what `statlin solve` gives) with the config's 20 arcs, and
+// converges to an extremal whose cost is within the discretisation error of
+// that direct minimum (measured 75641.77 against 75652.36; 54 s, and 27 s for
+// the direct solve beside it).
+TEST(GlobalStrategy, TheIndirectMethodConvergesOnProblemSevenWithoutAStart) {
+  auto p = load_problem("powered_descent_saturated", {});
+  const Solution direct = solve_with_arguments(p, SolveArguments{});
+  ASSERT_TRUE(direct.converged()) << direct.solution.summary.report();
+  SolveArguments a;
+  a.method = "indirect";
+  const Solution s = solve_with_arguments(p, a);
+  ASSERT_TRUE(s.converged()) << s.solution.summary.report();
+  ASSERT_TRUE(s.indirect.has_value());
+  EXPECT_LE(s.indirect->summary.scaled_residual, 1e-10);
+  EXPECT_EQ(s.arcs, 20);
+  EXPECT_NE(s.initialisation.find("global strategy, 150 nodes"), std::string::npos)
+      << s.initialisation;
+  // The extremal and the direct minimum it started from (the same
+  // deterministic strategy) agree within the 150-node grid's discretisation
+  // error of the cost.
+  EXPECT_NEAR(s.solution.cost.total, direct.solution.cost.total, 1e-3 * direct.solution.cost.total);
 }
 
 }  // namespace

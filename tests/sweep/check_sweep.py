@@ -21,7 +21,7 @@
                   --resume completes it to the uninterrupted sweep.csv
 
 "Apart from wall times": the lines of solution.json and mc.json holding
-`wall_s` or `function_eval_s` (and mc.json's `solution`, the path of the file
+`wall_s`, `function_eval_s` or `ipopt_s` (and mc.json's `solution`, the path of the file
 it sampled), and sweep.csv's `wall_s` column.
 """
 import argparse
@@ -38,7 +38,7 @@ from mpi_run import mpi_env, run  # noqa: E402
 import time
 
 # mc.json's `solution` is the path of the file sampled, in its own sweep's folder.
-VOLATILE = ('"wall_s":', '"function_eval_s":', '"solution":')
+VOLATILE = ('"wall_s":', '"function_eval_s":', '"ipopt_s":', '"solution":')
 PROBLEM = "double_integrator"
 # tf fixed at 1 and 2, the time weight 0 and 0.5: four different optima.
 GRID = ["--grid", "tf=1,2", "--grid", "time_weight=0,0.5"]

@@ -36,13 +36,16 @@ TEST(Strategy, TheConfigKeyIsTheDefaultOfADirectSolveFromTheGuessOnItsOwnGrid) {
   SolveArguments a;
   EXPECT_EQ(solve_strategy(a, p7.config, Method::direct), Strategy::global);
   EXPECT_EQ(solve_strategy(a, di.config, Method::direct), Strategy::plain);
-  EXPECT_EQ(solve_strategy(a, p7.config, Method::indirect), Strategy::plain);
+  // The indirect method without --init starts from the configured strategy's solution.
+  EXPECT_EQ(solve_strategy(a, p7.config, Method::indirect), Strategy::global);
+  EXPECT_EQ(solve_strategy(a, p7.config, Method::multiple_shooting), Strategy::plain);
   SolveArguments nodes = a;
   nodes.nodes = 40;  // a fixed mesh
   EXPECT_EQ(solve_strategy(nodes, p7.config, Method::direct), Strategy::plain);
   SolveArguments init = a;
   init.init = "solution.json";  // a given start
   EXPECT_EQ(solve_strategy(init, p7.config, Method::direct), Strategy::plain);
+  EXPECT_EQ(solve_strategy(init, p7.config, Method::indirect), Strategy::plain);
   SolveArguments relaxed = a;
   relaxed.relaxed = true;
   EXPECT_EQ(solve_strategy(relaxed, p7.config, Method::direct), Strategy::plain);
@@ -52,6 +55,16 @@ TEST(Strategy, TheConfigKeyIsTheDefaultOfADirectSolveFromTheGuessOnItsOwnGrid) {
   SolveArguments asked = nodes;
   asked.strategy = "global";  // --strategy wins over --nodes
   EXPECT_EQ(solve_strategy(asked, di.config, Method::direct), Strategy::global);
+}
+
+TEST(Strategy, TheShootingArcsComeFromTheFlagElseTheConfig) {
+  const auto p7 = load_problem("powered_descent_saturated", {});
+  const auto di = load_problem("double_integrator", {});
+  SolveArguments a;
+  EXPECT_EQ(shooting_arcs(a, p7.config), p7.config.integer("arcs"));
+  EXPECT_EQ(shooting_arcs(a, di.config), 1);
+  a.arcs = 3;
+  EXPECT_EQ(shooting_arcs(a, p7.config), 3);
 }
 
 TEST(Strategy, BadArgumentsAreInputErrorsNamingTheFlagOrKey) {
@@ -70,6 +83,15 @@ TEST(Strategy, BadArgumentsAreInputErrorsNamingTheFlagOrKey) {
   a.strategy = "global";
   a.mesh_tol = 1e-6;
   expect_error([&] { solve_strategy(a, p7.config, Method::direct); }, "--mesh-tol");
+  SolveArguments shooting;
+  shooting.strategy = "global";
+  expect_error([&] { solve_strategy(shooting, p7.config, Method::multiple_shooting); },
+               "--method direct");
+  shooting.init = "solution.json";
+  expect_error([&] { solve_strategy(shooting, p7.config, Method::indirect); }, "--method direct");
+  SolveArguments arcs;
+  arcs.arcs = -1;
+  expect_error([&] { shooting_arcs(arcs, p7.config); }, "--arcs");
   SolveArguments coarse;
   coarse.coarse_nodes = 2;
   expect_error([&] { solve_strategy(coarse, p7.config, Method::direct); }, "--coarse-nodes");
@@ -172,6 +194,39 @@ TEST(Strategy, GlobalKeepsItsLowestStage) {
   EXPECT_TRUE(found) << st.kept;
   EXPECT_FALSE(st.ended.empty());
   EXPECT_NEAR(s.solution.cost.total, 6.0, 1e-2 * 6.0);  // the closed form
+}
+
+// `solve --method indirect` without --init under a strategy starts from that
+// strategy's collocation on the config's grid, and says so.
+TEST(Strategy, TheIndirectMethodStartsFromTheStrategysSolution) {
+  auto p = load_problem("double_integrator", {});
+  SolveArguments a;
+  a.method = "indirect";
+  a.strategy = "global";
+  a.coarse_nodes = 6;
+  const Solution s = solve_with_arguments(p, a);
+  ASSERT_TRUE(s.converged()) << s.solution.summary.report();
+  EXPECT_NE(s.initialisation.find("global strategy"), std::string::npos) << s.initialisation;
+  EXPECT_NEAR(s.solution.cost.total, 6.0, 1e-6);  // the closed form, to the shooting's accuracy
+}
+
+// Multiple shooting without a start begins at the held collocation on its
+// nodes: the same bits as started from that collocation by hand.
+TEST(Strategy, MultipleShootingWithoutAStartBeginsAtTheHeldCollocation) {
+  const auto ocp = load_problem("double_integrator", {}).ocp;
+  SolveOptions o;
+  o.method = Method::multiple_shooting;
+  o.direct.nodes = 11;
+  const Solution cold = solve(ocp, o);
+  ASSERT_TRUE(cold.converged()) << cold.solution.summary.report();
+  DirectOptions held = o.direct;
+  held.scheme = Scheme::trapezoidal_hold;
+  SolveStart start;
+  start.guess = initial_guess_from(solve_collocation(ocp, held));
+  const Solution by_hand = solve(ocp, o, start);
+  EXPECT_EQ(cold.solution.u, by_hand.solution.u);
+  EXPECT_EQ(cold.solution.tf, by_hand.solution.tf);
+  EXPECT_NEAR(cold.solution.cost.total, 6.0, 1e-1);  // 10 held intervals
 }
 
 }  // namespace
