@@ -320,6 +320,11 @@ def _stored(file, j, key, kind, default):
     return value
 
 
+def _optional_dict(file, j, key):
+    """A block solution.json has only for some solves (`mesh`, `strategy`), else None."""
+    return _stored(file, j, key, "dict", {}) if key in j else None
+
+
 def load(path):
     """The solution in DIR (or DIR/solution.json), as `statlin solve --out DIR`
     wrote it; ValueError when it cannot be read."""
@@ -360,6 +365,8 @@ def load(path):
             "costate": _stored(file, j, "costate", "array", []),
             "costate0": _stored(file, j, "costate0", "array", []),
             "config_toml": j["config_toml"],
+            "mesh": _optional_dict(file, j, "mesh"),
+            "strategy": _optional_dict(file, j, "strategy"),
         }
         return Solution(data, files=files, path=_FileMark(os.path.abspath(file)))
     except (KeyError, TypeError, ValueError) as e:
