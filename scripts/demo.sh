@@ -5,7 +5,8 @@
 #     tf = 35 s, |u| in [0.54, 0.61]; not an optimum), checked against 1000
 #     Monte Carlo samples of the true SDE;
 #  2. solve: paper Problems 5 and 7 (saturated, the paper's eps) by direct collocation
-#     (150 nodes, IPOPT), each control validated by 1000 Monte Carlo samples
+#     (150 nodes, IPOPT; Problem 7 by its config's global strategy, past its poor
+#     local minima: docs/methods.md), each control validated by 1000 Monte Carlo samples
 #     (the feedback law with the exact saturation), beside the paper's numbers
 #     (data/paper_values.json).
 set -euo pipefail
