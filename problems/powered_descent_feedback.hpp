@@ -93,6 +93,8 @@ struct PoweredDescentFeedback {
               "mean of the same flight (the SL's own state); rho = s - Kn.mbar, theta = a - "
               "Kd.mbar"};
     }
+    data_.control_periods = Eigen::VectorXd::Zero(nu);
+    data_.control_periods(1) = 2 * M_PI;  // theta or a: the thrust's direction
     const double inf = std::numeric_limits<double>::infinity();
     data_.u_lower = Eigen::VectorXd::Constant(nu, -inf);
     data_.u_upper = Eigen::VectorXd::Constant(nu, inf);

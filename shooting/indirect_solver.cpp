@@ -26,23 +26,27 @@ IndirectGuess guess_from_direct(const DirectSolution& direct) {
 
 namespace {
 
-// Quadrature weights (sum 1) for the extremal's samples: Simpson on each arc
-// when it has an odd number of samples, the trapezoidal rule otherwise.
+// Quadrature weights (sum 1) for the extremal's uniform samples: Simpson on
+// each arc when it has an odd number of them, the trapezoidal rule otherwise;
+// the samples added to resolve u* for output (Extremal::added) weigh 0.
 std::vector<double> extremal_weights(const Extremal& e) {
   std::vector<double> w(e.s.size(), 0.0);
+  std::vector<std::size_t> uniform;
+  for (std::size_t i = 0; i < e.s.size(); ++i)
+    if (e.added.empty() || !e.added[i]) uniform.push_back(i);
   std::size_t begin = 0;
-  while (begin < e.s.size()) {
+  while (begin < uniform.size()) {
     std::size_t end = begin;
-    while (end + 1 < e.s.size() && e.arc[end + 1] == e.arc[begin]) ++end;
+    while (end + 1 < uniform.size() && e.arc[uniform[end + 1]] == e.arc[uniform[begin]]) ++end;
     const std::size_t m = end - begin;  // intervals
-    const double h = m > 0 ? (e.s[end] - e.s[begin]) / m : 0.0;
+    const double h = m > 0 ? (e.s[uniform[end]] - e.s[uniform[begin]]) / m : 0.0;
     for (std::size_t i = 0; i <= m; ++i) {
       double c;
       if (m % 2 == 0 && m > 0)
         c = (i == 0 || i == m) ? 1.0 / 3 : (i % 2 == 1 ? 4.0 / 3 : 2.0 / 3);
       else
         c = (i == 0 || i == m) ? 0.5 : 1.0;
-      w[begin + i] = c * h;
+      w[uniform[begin + i]] = c * h;
     }
     begin = end + 1;
   }
@@ -132,7 +136,8 @@ IndirectSolution solve_indirect(std::shared_ptr<const Ocp> ocp, const IndirectGu
                         std::chrono::duration_cast<Clock::duration>(
                             std::chrono::duration<double>(std::max(10.0, 0.25 * wall_s))));
   try {
-    sol.extremal = shooting.extremal(r.x, options.output_points_per_arc);
+    sol.extremal =
+        shooting.extremal(r.x, options.output_points_per_arc, options.output_control_tol);
     sol.cost =
         cost_split(*ocp, sol.tf, sol.extremal.z, sol.extremal.u, extremal_weights(sol.extremal));
   } catch (const SolverError& e) {
@@ -150,15 +155,36 @@ DirectSolution as_direct_solution(const IndirectSolution& is) {
   d.cost = is.cost;
   d.control_interpolation = Interpolation::piecewise_linear;
   const Extremal& e = is.extremal;
+  // An interior node is sampled twice, at the end of one arc and the start of
+  // the next. One sample is kept where the two controls agree; where they do
+  // not (the next arc starts on another representative of the thrust angle,
+  // 2 pi apart, or on another maximum of H) both, the second 1e-9 later, so
+  // that interpolating the samples does not sweep the control between them
+  // over a whole interval (Problem 7's plan then missed its target by meters).
+  constexpr double kSecondSide = 1e-9;  // normalised time
   std::vector<int> keep;
-  for (int k = 0; k < static_cast<int>(e.s.size()); ++k)
-    if (keep.empty() || e.s[k] > e.s[keep.back()]) keep.push_back(k);
+  std::vector<double> s_kept;
+  for (int k = 0; k < static_cast<int>(e.s.size()); ++k) {
+    if (keep.empty() || e.s[k] > s_kept.back()) {
+      keep.push_back(k);
+      s_kept.push_back(e.s[k]);
+      continue;
+    }
+    const Eigen::VectorXd du = e.u.col(k) - e.u.col(keep.back());
+    const double scale = std::max(1.0, e.u.col(k).cwiseAbs().maxCoeff());
+    const bool next_later =
+        k + 1 >= static_cast<int>(e.s.size()) || e.s[k + 1] > s_kept.back() + 2 * kSecondSide;
+    if (du.cwiseAbs().maxCoeff() > 1e-9 * scale && next_later) {
+      keep.push_back(k);
+      s_kept.push_back(s_kept.back() + kSecondSide);
+    }
+  }
   const auto n = static_cast<Eigen::Index>(keep.size());
   d.z.resize(e.z.rows(), n);
   d.u.resize(e.u.rows(), n);
   d.costate.resize(e.costate.rows(), n);
   for (Eigen::Index k = 0; k < n; ++k) {
-    d.s.push_back(e.s[keep[k]]);
+    d.s.push_back(s_kept[k]);
     d.z.col(k) = e.z.col(keep[k]);
     d.u.col(k) = e.u.col(keep[k]);
     d.costate.col(k) = e.costate.col(keep[k]);

@@ -35,7 +35,10 @@ class ShootingSystem final : public NonlinearSystem {
 struct IndirectOptions {
   ShootingOptions shooting;
   NewtonOptions newton;
-  int output_points_per_arc = 101;  // of the returned extremal
+  int output_points_per_arc = 101;  // of the returned extremal, uniform
+  // And where the samples' linear interpolation misses u* by more than this
+  // (relative; ShootingFunction::extremal): the written plan flies as u* does.
+  double output_control_tol = 1e-5;
   // When Newton stalls within 1000 x its tolerance, S is at the noise of the
   // integration: polish once more with rtol and atol divided by 100.
   bool refine_integration = true;

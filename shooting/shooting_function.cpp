@@ -782,71 +782,217 @@ Eigen::VectorXd ShootingFunction::unknowns(const Eigen::VectorXd& costate0, doub
   return x;
 }
 
-Extremal ShootingFunction::extremal(const Eigen::VectorXd& x, int points_per_arc) {
+namespace {
+
+// One arc's samples, in increasing s.
+struct ArcSamples {
+  std::vector<double> s;
+  std::vector<char> added;  // not one of the uniform samples
+  std::vector<Eigen::VectorXd> z, costate, u;
+  std::vector<double> hamiltonian;
+  std::vector<double> switch_s;
+};
+
+// u's periodic components (periods > 0) moved by whole periods to within half
+// a period of ref's.
+void unwrap_toward(Eigen::VectorXd& u, const Eigen::VectorXd& ref, const Eigen::VectorXd& periods) {
+  for (Eigen::Index i = 0; i < periods.size(); ++i)
+    if (periods(i) > 0) u(i) -= periods(i) * std::round((u(i) - ref(i)) / periods(i));
+}
+
+// Each sample's periodic controls onto the representative nearest the one
+// before it (the first's toward `ref` when given).
+void unwrap(ArcSamples& a, const Eigen::VectorXd& periods, const Eigen::VectorXd* ref = nullptr) {
+  if (periods.size() == 0) return;
+  for (std::size_t i = 0; i < a.u.size(); ++i)
+    if (i > 0)
+      unwrap_toward(a.u[i], a.u[i - 1], periods);
+    else if (ref != nullptr)
+      unwrap_toward(a.u[i], *ref, periods);
+}
+
+// The intervals of `a` where the linear interpolation of u is not u: the
+// midpoints of their halves, to sample next. An interval is probed when `mid`
+// has its midpoint; it misses when u there differs from the mean of its ends
+// by more than tol times the control's scale, and is halved while wider than
+// 2 min_width.
+std::vector<double> unresolved_midpoints(const ArcSamples& a, ArcSamples& mid,
+                                         const Eigen::VectorXd& scale,
+                                         const Eigen::VectorXd& periods, double tol,
+                                         double min_width) {
+  std::vector<double> next;
+  std::size_t m = 0;
+  for (std::size_t i = 0; i + 1 < a.s.size(); ++i) {
+    const double lo = a.s[i], hi = a.s[i + 1];
+    while (m < mid.s.size() && mid.s[m] <= lo) ++m;
+    if (m >= mid.s.size() || mid.s[m] >= hi) continue;  // not probed
+    if (periods.size() != 0) unwrap_toward(mid.u[m], a.u[i], periods);
+    const Eigen::VectorXd linear = 0.5 * (a.u[i] + a.u[i + 1]);
+    const double miss = ((mid.u[m] - linear).cwiseAbs().cwiseQuotient(scale)).maxCoeff();
+    if (miss > tol && hi - lo > 2 * min_width) {
+      next.push_back(0.5 * (lo + mid.s[m]));
+      next.push_back(0.5 * (mid.s[m] + hi));
+    }
+  }
+  return next;
+}
+
+// a and b merged in increasing s (b's samples at times a has are dropped).
+ArcSamples merged(const ArcSamples& a, const ArcSamples& b) {
+  ArcSamples out;
+  out.switch_s = a.switch_s;
+  std::size_t i = 0, j = 0;
+  auto take = [&out](const ArcSamples& from, std::size_t k) {
+    out.s.push_back(from.s[k]);
+    out.added.push_back(from.added[k]);
+    out.z.push_back(from.z[k]);
+    out.costate.push_back(from.costate[k]);
+    out.u.push_back(from.u[k]);
+    out.hamiltonian.push_back(from.hamiltonian[k]);
+  };
+  while (i < a.s.size() || j < b.s.size()) {
+    if (j >= b.s.size() || (i < a.s.size() && a.s[i] <= b.s[j])) {
+      if (j < b.s.size() && b.s[j] == a.s[i]) ++j;
+      take(a, i++);
+    } else {
+      take(b, j++);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+Extremal ShootingFunction::extremal(const Eigen::VectorXd& x, int points_per_arc,
+                                    double control_tol) {
   check_size(x);
   if (points_per_arc < 2) throw InputError("an extremal needs at least 2 points per arc");
   const double T = tf(x);
   if (!(T > 0.0)) throw SolverError("the final time must be positive");
   const int nz = nz_, ny = 2 * nz_, P = points_per_arc;
-  Extremal e;
-  e.tf = T;
-  const int M = K_ * P;
-  e.s.assign(M, 0.0);
-  e.arc.assign(M, 0);
-  e.z.resize(nz, M);
-  e.costate.resize(nz, M);
-  e.u.resize(nu_, M);
-  e.hamiltonian.resize(M);
-  std::vector<std::vector<double>> switches(K_);
-  // Arc k fills columns k P .. (k + 1) P - 1.
+  std::vector<ArcSamples> arcs(static_cast<std::size_t>(K_));
   for_each_arc([&](int k, Workspace& w) {
     FlowCallback& cb = w.callback;
     cb.tf = T;
     cb.tf_sensitivity = -1;
-    cb.switch_s.clear();
-    int col = k * P;
-    auto record = [&](double s, const double* Y) {
+    const double s0 = node_s(k), s1 = node_s(k + 1);
+    Eigen::VectorXd Y0(ny);
+    if (k == 0)
+      Y0 << z0_, x.head(nz);
+    else
+      Y0 = x.segment(node_index(k), ny);
+    // The arc integrated from its start, sampled at `outputs` (increasing,
+    // inside (s0, s1]); with_start: s0 too. The steps, and so the switches,
+    // are those of an integration without outputs (integrate_arc).
+    // uniform_pass: the samples of the first integration, at the uniform points.
+    auto sample = [&](const std::vector<double>& outputs, bool uniform_pass) {
+      const bool with_start = uniform_pass;
+      ArcSamples a;
+      auto record = [&](double s, const double* Y) {
+        try {
+          cb.control_at(Y);
+        } catch (const ControlMaximisationError& err) {
+          throw SolverError("no control maximiser at t = " + format_time(s * T) +
+                            " s: " + err.what());
+        }
+        a.s.push_back(s);
+        a.added.push_back(uniform_pass ? 0 : 1);
+        a.z.push_back(Eigen::Map<const Eigen::VectorXd>(Y, nz));
+        a.costate.push_back(Eigen::Map<const Eigen::VectorXd>(Y + nz, nz));
+        a.u.push_back(cb.u);
+        a.hamiltonian.push_back(hamiltonian_.value(Y, Y + nz, cb.u.data(), w.data));
+      };
+      cb.switch_s.clear();
+      cb.u = u_start_.col(k);
+      Eigen::VectorXd Y = Y0;
       try {
-        cb.control_at(Y);
+        cb.start_branch(Y.data());
       } catch (const ControlMaximisationError& err) {
-        throw SolverError("no control maximiser at t = " + format_time(s * T) +
+        throw SolverError("no control maximiser at t = " + format_time(s0 * T) +
                           " s: " + err.what());
       }
-      e.s[col] = s;
-      e.arc[col] = k;
-      e.z.col(col) = Eigen::Map<const Eigen::VectorXd>(Y, nz);
-      e.costate.col(col) = Eigen::Map<const Eigen::VectorXd>(Y + nz, nz);
-      e.u.col(col) = cb.u;
-      e.hamiltonian(col) = hamiltonian_.value(Y, Y + nz, cb.u.data(), w.data);
-      ++col;
+      if (with_start) record(s0, Y.data());
+      Eigen::MatrixXd none(ny, 0);
+      ArcRequest request;
+      request.arc = k;
+      request.s0 = s0;
+      request.s1 = s1;
+      request.outputs = outputs;
+      request.at_output = [&](double s, const double* Yp) { record(s, Yp); };
+      integrate_arc(options_, w.context, cb, typical_y_, Y, none, {}, request);
+      a.switch_s = cb.switch_s;
+      return a;
     };
-    Eigen::MatrixXd none(ny, 0);
-    Eigen::VectorXd Y(ny);
-    if (k == 0)
-      Y << z0_, x.head(nz);
-    else
-      Y = x.segment(node_index(k), ny);
-    cb.u = u_start_.col(k);
-    const double s0 = node_s(k), s1 = node_s(k + 1);
-    try {
-      cb.start_branch(Y.data());
-    } catch (const ControlMaximisationError& err) {
-      throw SolverError("no control maximiser at t = " + format_time(s0 * T) + " s: " + err.what());
-    }
-    record(s0, Y.data());
-    ArcRequest request;
-    request.arc = k;
-    request.s0 = s0;
-    request.s1 = s1;
+    std::vector<double> uniform;
     for (int i = 1; i < P; ++i)
-      request.outputs.push_back(i + 1 == P ? s1
-                                           : s0 + (s1 - s0) * static_cast<double>(i) / (P - 1));
-    request.at_output = [&](double s, const double* Yp) { record(s, Yp); };
-    integrate_arc(options_, w.context, cb, typical_y_, Y, none, {}, request);
-    switches[k] = cb.switch_s;
+      uniform.push_back(i + 1 == P ? s1 : s0 + (s1 - s0) * static_cast<double>(i) / (P - 1));
+    ArcSamples a = sample(uniform, true);
+    const Eigen::VectorXd& periods = ocp_->data().control_periods;
+    if (control_tol > 0.0) unwrap(a, periods);
+    if (control_tol > 0.0) {
+      const double min_width = 1e-7 * (s1 - s0);
+      Eigen::VectorXd scale = Eigen::VectorXd::Constant(nu_, 1e-300);
+      for (const Eigen::VectorXd& u : a.u) scale = scale.cwiseMax(u.cwiseAbs());
+      // Both sides of each switch (steps end at switches: the sample at the
+      // switch is on the branch before it, the one after on the next).
+      std::vector<double> sides;
+      for (double sw : a.switch_s)
+        for (double p : {sw, sw + min_width})
+          if (p > s0 && p < s1 && !std::binary_search(a.s.begin(), a.s.end(), p))
+            sides.push_back(p);
+      std::sort(sides.begin(), sides.end());
+      sides.erase(std::unique(sides.begin(), sides.end()), sides.end());
+      if (!sides.empty()) {
+        a = merged(a, sample(sides, false));
+        unwrap(a, periods);
+      }
+      // Then the midpoint of every interval, and of the halves of those that miss.
+      std::vector<double> probe;
+      for (std::size_t i = 0; i + 1 < a.s.size(); ++i)
+        if (a.s[i + 1] - a.s[i] > 2 * min_width) probe.push_back(0.5 * (a.s[i] + a.s[i + 1]));
+      for (int level = 0; level < 40 && !probe.empty(); ++level) {
+        ArcSamples mid = sample(probe, false);
+        const std::vector<double> next =
+            unresolved_midpoints(a, mid, scale, periods, control_tol, min_width);
+        a = merged(a, mid);
+        probe = next;
+      }
+    }
+    arcs[static_cast<std::size_t>(k)] = std::move(a);
   });
-  for (const auto& arc_switches : switches)
-    for (double s : arc_switches) e.switch_t.push_back(s * T);
+  // One representative of the periodic controls along the whole extremal.
+  if (control_tol > 0.0)
+    for (int k = 1; k < K_; ++k) {
+      const ArcSamples& before = arcs[static_cast<std::size_t>(k - 1)];
+      if (!before.u.empty())
+        unwrap(arcs[static_cast<std::size_t>(k)], ocp_->data().control_periods, &before.u.back());
+    }
+  Extremal e;
+  e.tf = T;
+  int M = 0;
+  for (const ArcSamples& a : arcs) M += static_cast<int>(a.s.size());
+  e.s.reserve(M);
+  e.arc.reserve(M);
+  e.z.resize(nz, M);
+  e.costate.resize(nz, M);
+  e.u.resize(nu_, M);
+  e.hamiltonian.resize(M);
+  e.added.reserve(M);
+  int col = 0;
+  for (int k = 0; k < K_; ++k) {
+    const ArcSamples& a = arcs[static_cast<std::size_t>(k)];
+    for (std::size_t i = 0; i < a.s.size(); ++i, ++col) {
+      e.s.push_back(a.s[i]);
+      e.arc.push_back(k);
+      e.added.push_back(a.added[i]);
+      e.z.col(col) = a.z[i];
+      e.costate.col(col) = a.costate[i];
+      e.u.col(col) = a.u[i];
+      e.hamiltonian(col) = a.hamiltonian[i];
+    }
+  }
+  for (const ArcSamples& a : arcs)
+    for (double s : a.switch_s) e.switch_t.push_back(s * T);
   return e;
 }
 

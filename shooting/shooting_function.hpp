@@ -95,6 +95,9 @@ struct Extremal {
   Eigen::MatrixXd u;             // nu x M, u*(z, lambda)
   Eigen::VectorXd hamiltonian;   // H~ at each sample
   std::vector<double> switch_t;  // times where u* switched to another maximum of H~
+  // 1 for the samples added where the uniform ones do not resolve u*
+  // (extremal(x, P, control_tol > 0)); empty or all 0 otherwise.
+  std::vector<char> added;
   std::vector<double> t() const;
 };
 
@@ -150,7 +153,15 @@ class ShootingFunction {
   void evaluate(const Eigen::VectorXd& x, Eigen::VectorXd& S, Eigen::MatrixXd& J);
 
   // The extremal of x sampled at `points_per_arc` uniform points per arc (>= 2).
-  Extremal extremal(const Eigen::VectorXd& x, int points_per_arc = 51);
+  // With control_tol > 0, also where its linear interpolation between samples
+  // is not the control u*: at each switch of the maximiser, a sample on either
+  // side (at the switch and 1e-7 of the arc after it), and intervals whose
+  // midpoint control differs from the mean of their ends by more than
+  // control_tol (per control, relative to its largest magnitude on the arc)
+  // halved, down to 1e-7 of the arc. A plan written from these samples then
+  // flies as u* does: Problem 5's thrust turns through 1.2 rad within 0.5 s,
+  // and 101 uniform samples flown landed 15 m off.
+  Extremal extremal(const Eigen::VectorXd& x, int points_per_arc = 51, double control_tol = 0.0);
 
   // Steps CVODES took in the last evaluation, over all arcs.
   long last_steps() const { return last_steps_; }

@@ -98,6 +98,11 @@ struct ProblemData {
   // others) for the plan to fly (solution.json `law.flies`). Empty:
   // 1e-4 max(1, max_t |m_i|).
   Eigen::VectorXd flight_tolerance;
+  // Per control (the solver's form), its period where the problem depends on
+  // it only modulo one (the thrust angle: 2 pi), else 0; empty: none. The
+  // indirect method's maximiser may return any representative; its written
+  // samples are moved onto one that is continuous where the control is.
+  Eigen::VectorXd control_periods;
 };
 
 }  // namespace statlin

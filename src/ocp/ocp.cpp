@@ -37,6 +37,7 @@ void validate_problem_data(const Ocp& ocp) {
     fail("solver_control_form has " + std::to_string(d.solver_control_form->control_names.size()) +
          " names, expected nu = " + std::to_string(nu));
   if (d.flight_tolerance.size() != 0) vector_size(d.flight_tolerance, nx, "flight_tolerance");
+  if (d.control_periods.size() != 0) vector_size(d.control_periods, nu, "control_periods");
   if (!d.path_constraint_names.empty() &&
       static_cast<int>(d.path_constraint_names.size()) != ocp.nc())
     fail("path_constraint_names has " + std::to_string(d.path_constraint_names.size()) +

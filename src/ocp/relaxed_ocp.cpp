@@ -45,6 +45,10 @@ RelaxedOcp::RelaxedOcp(std::shared_ptr<const Ocp> original)
   data_.u_guess.resize(nu());
   data_.u_lower << d.u_lower, d.u_lower, 0.0;
   data_.u_upper << d.u_upper, d.u_upper, 1.0;
+  if (d.control_periods.size() != 0) {
+    data_.control_periods.resize(nu());
+    data_.control_periods << d.control_periods, d.control_periods, 0.0;
+  }
   data_.u_guess = lift(d.u_guess.data());
   data_.warm_start_frozen_controls.clear();
   for (int i : d.warm_start_frozen_controls) {

@@ -10,6 +10,7 @@
 #include <random>
 #include <sstream>
 
+#include "diagnostics/solution_checks.hpp"
 #include "direct/collocation.hpp"
 #include "problems/double_integrator.hpp"
 #include "problems/registry.hpp"
@@ -20,6 +21,31 @@ namespace statlin::testing {
 namespace {
 
 using testing::sci;
+
+// The indirect plan as written (the extremal's samples, interpolated linearly,
+// solution.json's law) flies: re-integrated by CVODES (check_solution, the
+// table's "plan flown") it lands within the problem's flight tolerance.
+// Problem 5 with u_z free, whose thrust turns through about 1.2 rad within
+// 0.5 s: 101 uniform samples landed 11.8 m and 15.2 m off, 0.49 and 0.52 m/s.
+TEST(IndirectSolver, TheWrittenPlanOfProblemFiveWithUzFreeFlies) {
+  const auto p = load_problem("powered_descent_open_loop", {"thrust_up_only=false"});
+  DirectOptions d;
+  d.nodes = 41;
+  const DirectSolution direct = solve_collocation(p.ocp, d);
+  ASSERT_TRUE(direct.summary.converged) << direct.summary.report();
+  const IndirectSolution sol = solve_indirect(p.ocp, guess_from_direct(direct));
+  ASSERT_TRUE(sol.summary.converged) << sol.summary.report();
+  const DirectSolution written = as_direct_solution(sol);
+  const SolutionChecks c = check_solution(p.ocp, written);
+  EXPECT_TRUE(c.flies) << c.flight;
+  IndirectOptions uniform;
+  uniform.output_control_tol = 0.0;  // the uniform samples alone do not fly
+  const IndirectSolution coarse = solve_indirect(p.ocp, guess_from_direct(direct), uniform);
+  ASSERT_TRUE(coarse.summary.converged);
+  EXPECT_FALSE(check_solution(p.ocp, as_direct_solution(coarse)).flies);
+  EXPECT_GT(written.s.size(), as_direct_solution(coarse).s.size());
+  ::testing::Test::RecordProperty("samples", static_cast<int>(written.s.size()));
+}
 
 // Problem 5 with the log barrier eps_b = 0.1 from collocation at N = 20: the
 // direct multipliers are close enough for Newton. The solution is a strict
