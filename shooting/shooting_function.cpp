@@ -812,15 +812,16 @@ void unwrap(ArcSamples& a, const Eigen::VectorXd& periods, const Eigen::VectorXd
 }
 
 // The intervals of `a` where the linear interpolation of u is not u: the
-// midpoints of their halves, to sample next. An interval is probed when `mid`
-// has its midpoint; it misses when u there differs from the mean of its ends
-// by more than tol times the control's scale, and is halved while wider than
-// 2 min_width.
+// midpoints of their halves, to sample next, and in `missed` the samples of
+// `mid` that showed it. An interval is probed when `mid` has its midpoint; it
+// misses when u there differs from the mean of its ends by more than tol
+// times the control's scale, and is halved while wider than 2 min_width.
 std::vector<double> unresolved_midpoints(const ArcSamples& a, ArcSamples& mid,
                                          const Eigen::VectorXd& scale,
                                          const Eigen::VectorXd& periods, double tol,
-                                         double min_width) {
+                                         double min_width, ArcSamples& missed) {
   std::vector<double> next;
+  missed = ArcSamples{};
   std::size_t m = 0;
   for (std::size_t i = 0; i + 1 < a.s.size(); ++i) {
     const double lo = a.s[i], hi = a.s[i + 1];
@@ -829,7 +830,14 @@ std::vector<double> unresolved_midpoints(const ArcSamples& a, ArcSamples& mid,
     if (periods.size() != 0) unwrap_toward(mid.u[m], a.u[i], periods);
     const Eigen::VectorXd linear = 0.5 * (a.u[i] + a.u[i + 1]);
     const double miss = ((mid.u[m] - linear).cwiseAbs().cwiseQuotient(scale)).maxCoeff();
-    if (miss > tol && hi - lo > 2 * min_width) {
+    if (!(miss > tol)) continue;
+    missed.s.push_back(mid.s[m]);
+    missed.added.push_back(mid.added[m]);
+    missed.z.push_back(mid.z[m]);
+    missed.costate.push_back(mid.costate[m]);
+    missed.u.push_back(mid.u[m]);
+    missed.hamiltonian.push_back(mid.hamiltonian[m]);
+    if (hi - lo > 2 * min_width) {
       next.push_back(0.5 * (lo + mid.s[m]));
       next.push_back(0.5 * (mid.s[m] + hi));
     }
@@ -951,10 +959,10 @@ Extremal ShootingFunction::extremal(const Eigen::VectorXd& x, int points_per_arc
       for (std::size_t i = 0; i + 1 < a.s.size(); ++i)
         if (a.s[i + 1] - a.s[i] > 2 * min_width) probe.push_back(0.5 * (a.s[i] + a.s[i + 1]));
       for (int level = 0; level < 40 && !probe.empty(); ++level) {
-        ArcSamples mid = sample(probe, false);
+        ArcSamples mid = sample(probe, false), missed;
         const std::vector<double> next =
-            unresolved_midpoints(a, mid, scale, periods, control_tol, min_width);
-        a = merged(a, mid);
+            unresolved_midpoints(a, mid, scale, periods, control_tol, min_width, missed);
+        a = merged(a, missed);  // the midpoints where interpolation was already right add nothing
         probe = next;
       }
     }
