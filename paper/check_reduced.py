@@ -11,7 +11,7 @@ of 1e-9 times the column's largest magnitude):
     moves them by far more;
   Monte Carlo std and half-widths: 1e-6 (seeded streams, bitwise reproducible for any
     thread count; what is left is the solver outputs' tolerance propagated);
-  converged flags, problem and method names: exactly; the numbers of a row that did
+  converged and flies flags, problem and method names: exactly; the numbers of a row that did
     not converge are not compared (where a failed solve stops is not a result).
 Iteration counts are printed, not compared. --update rewrites the reference.
 Exit 0 when everything agrees, 1 otherwise (naming each differing cell).
@@ -26,7 +26,7 @@ import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 REFERENCE = os.path.join(ROOT, "data", "paper_reduced_reference.csv")
-TEXT = ("problem", "method", "converged")
+TEXT = ("problem", "method", "converged", "flies")
 SKIP = ("iterations",)
 RTOL = 1e-6
 
