@@ -791,6 +791,15 @@ struct ArcSamples {
   std::vector<Eigen::VectorXd> z, costate, u;
   std::vector<double> hamiltonian;
   std::vector<double> switch_s;
+  // Sample k of `from` appended.
+  void append(const ArcSamples& from, std::size_t k) {
+    s.push_back(from.s[k]);
+    added.push_back(from.added[k]);
+    z.push_back(from.z[k]);
+    costate.push_back(from.costate[k]);
+    u.push_back(from.u[k]);
+    hamiltonian.push_back(from.hamiltonian[k]);
+  }
 };
 
 // u's periodic components (periods > 0) moved by whole periods to within half
@@ -831,12 +840,7 @@ std::vector<double> unresolved_midpoints(const ArcSamples& a, ArcSamples& mid,
     const Eigen::VectorXd linear = 0.5 * (a.u[i] + a.u[i + 1]);
     const double miss = ((mid.u[m] - linear).cwiseAbs().cwiseQuotient(scale)).maxCoeff();
     if (!(miss > tol)) continue;
-    missed.s.push_back(mid.s[m]);
-    missed.added.push_back(mid.added[m]);
-    missed.z.push_back(mid.z[m]);
-    missed.costate.push_back(mid.costate[m]);
-    missed.u.push_back(mid.u[m]);
-    missed.hamiltonian.push_back(mid.hamiltonian[m]);
+    missed.append(mid, m);
     if (hi - lo > 2 * min_width) {
       next.push_back(0.5 * (lo + mid.s[m]));
       next.push_back(0.5 * (mid.s[m] + hi));
@@ -850,20 +854,12 @@ ArcSamples merged(const ArcSamples& a, const ArcSamples& b) {
   ArcSamples out;
   out.switch_s = a.switch_s;
   std::size_t i = 0, j = 0;
-  auto take = [&out](const ArcSamples& from, std::size_t k) {
-    out.s.push_back(from.s[k]);
-    out.added.push_back(from.added[k]);
-    out.z.push_back(from.z[k]);
-    out.costate.push_back(from.costate[k]);
-    out.u.push_back(from.u[k]);
-    out.hamiltonian.push_back(from.hamiltonian[k]);
-  };
   while (i < a.s.size() || j < b.s.size()) {
     if (j >= b.s.size() || (i < a.s.size() && a.s[i] <= b.s[j])) {
       if (j < b.s.size() && b.s[j] == a.s[i]) ++j;
-      take(a, i++);
+      out.append(a, i++);
     } else {
-      take(b, j++);
+      out.append(b, j++);
     }
   }
   return out;

@@ -126,17 +126,17 @@ InitialGuess needle_guess(const Ocp& ocp, const Hamiltonian& h, const DirectSolu
 // One escape round from `best`: the relaxed coarse problem, the classical
 // coarse one from its dominant control, the fine grid from that. The fine
 // solution, or nullopt when a stage did not converge.
-std::optional<DirectSolution> escape_round(const RelaxedOcp& relaxed,
-                                           std::shared_ptr<const RelaxedOcp> relaxed_ptr,
+std::optional<DirectSolution> escape_round(const std::shared_ptr<const RelaxedOcp>& relaxed_ptr,
                                            const ProblemInstance& problem,
                                            const DirectSolution& best, int round, int coarse_nodes,
                                            int fine_nodes, Stages& stages) {
+  const RelaxedOcp& relaxed = *relaxed_ptr;
   const std::string tag = "-" + std::to_string(round);
   DirectOptions ro = stages.on(coarse_nodes);
   ro.scheme = Scheme::trapezoidal_hold;  // a held relaxed law is what chattering realises
   const InitialGuess rstart = relaxed_guess(
       relaxed, start_as_read_back(*problem.ocp, relaxed.original(), best), coarse_nodes);
-  const DirectSolution r = stages.solve("relaxed" + tag, std::move(relaxed_ptr), ro, &rstart);
+  const DirectSolution r = stages.solve("relaxed" + tag, relaxed_ptr, ro, &rstart);
   if (!r.summary.converged || stages.out_of_time()) return std::nullopt;
   const InitialGuess dominant = start_as_read_back(relaxed, *problem.ocp, r);
   const DirectSolution coarse =
@@ -190,9 +190,8 @@ Solution global_solve(const ProblemInstance& problem, const SolveOptions& option
   std::string ended = "escape: " + std::to_string(g.escape_rounds) + " rounds";
   for (int round = 1; round <= g.escape_rounds; ++round) {
     if (stages.out_of_time()) return finish("the wall-time limit was reached");
-    std::optional<DirectSolution> fine =
-        escape_round(*relaxed, relaxed, problem, best, round, std::min(g.coarse_nodes, fine_nodes),
-                     fine_nodes, stages);
+    std::optional<DirectSolution> fine = escape_round(
+        relaxed, problem, best, round, std::min(g.coarse_nodes, fine_nodes), fine_nodes, stages);
     if (!fine) {
       ended = "escape round " + std::to_string(round) + ": a stage did not converge";
       break;
