@@ -57,10 +57,8 @@ Improvement improved_solution(const std::string& path, const Ocp& ocp, const Ext
   Improvement imp{nlohmann::json::parse(in), 0, 0.0};
   Eigen::MatrixXd u = e.u;
   nlohmann::json nodes = nlohmann::json::array();
-  for (std::size_t k = 0; k < r.nodes.size(); ++k) {
-    const PontryaginNode& n = r.nodes[k];
-    if (!(n.ascent_gain > min_gain) || n.ascent_u.size() != ocp.nu()) continue;
-    u.col(static_cast<Eigen::Index>(k)) = n.ascent_u;
+  for (const int k : replace_by_maximisers(r, min_gain, u)) {
+    const PontryaginNode& n = r.nodes[static_cast<std::size_t>(k)];
     nodes.push_back({{"t", n.t}, {"gain", n.ascent_gain}});
     ++imp.replaced;
     imp.largest_gain = std::max(imp.largest_gain, n.ascent_gain);

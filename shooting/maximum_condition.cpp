@@ -159,4 +159,16 @@ PontryaginCheck check_pontryagin(const Hamiltonian& h, const Extremal& e, int sa
   return r;
 }
 
+std::vector<int> replace_by_maximisers(const PontryaginCheck& check, double min_gain,
+                                       Eigen::MatrixXd& u) {
+  std::vector<int> replaced;
+  for (std::size_t k = 0; k < check.nodes.size(); ++k) {
+    const PontryaginNode& n = check.nodes[k];
+    if (!(n.ascent_gain > min_gain) || n.ascent_u.size() != u.rows()) continue;
+    u.col(static_cast<Eigen::Index>(k)) = n.ascent_u;
+    replaced.push_back(static_cast<int>(k));
+  }
+  return replaced;
+}
+
 }  // namespace statlin

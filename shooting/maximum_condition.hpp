@@ -69,6 +69,13 @@ struct PontryaginCheck {
   int samples_per_node = 0;
 };
 
+// The needle step (`statlin pmp --improve`, the global strategy): u (solver
+// form, one column per node of `check`) with the control of each node where
+// the maximisation gained more than min_gain replaced by the maximiser it
+// reached. The replaced nodes' indices are returned.
+std::vector<int> replace_by_maximisers(const PontryaginCheck& check, double min_gain,
+                                       Eigen::MatrixXd& u);
+
 // `e` carries the trajectory (z, costate and u in the solver's form on the
 // normalised times s, and tf); e.arc and e.hamiltonian are not used.
 PontryaginCheck check_pontryagin(const Hamiltonian& h, const Extremal& e,

@@ -111,14 +111,10 @@ InitialGuess needle_guess(const Ocp& ocp, const Hamiltonian& h, const DirectSolu
   e.costate = s.costate;
   e.u = guess.u;
   const PontryaginCheck check = check_pontryagin(h, e, g.needle_samples, g.needle_seed);
-  record.replaced_nodes = 0;
-  for (std::size_t k = 0; k < check.nodes.size(); ++k) {
-    const PontryaginNode& n = check.nodes[k];
-    if (!(n.ascent_gain > g.needle_min_gain) || n.ascent_u.size() != ocp.nu()) continue;
-    guess.u.col(static_cast<Eigen::Index>(k)) = n.ascent_u;
-    ++record.replaced_nodes;
-    record.largest_gain = std::max(record.largest_gain, n.ascent_gain);
-  }
+  const std::vector<int> replaced = replace_by_maximisers(check, g.needle_min_gain, guess.u);
+  record.replaced_nodes = static_cast<int>(replaced.size());
+  for (const int k : replaced)
+    record.largest_gain = std::max(record.largest_gain, check.nodes[k].ascent_gain);
   guess.u = ocp.import_controls(guess.z, ocp.export_controls(guess.z, guess.u));
   return guess;
 }
